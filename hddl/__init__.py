@@ -1,0 +1,139 @@
+"""hddl — a toolkit for the Hierarchical Domain Definition Language.
+
+Parse, write, validate, plan and verify HDDL (and plain PDDL) in pure Python.
+
+>>> import hddl
+>>> d = hddl.parse_domain("(define (domain d) (:predicates (p)))")
+>>> d.name
+'d'
+
+The public API is imported lazily, so ``import hddl`` stays fast.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from .ast import (
+    Action,
+    And,
+    Atom,
+    Const,
+    Decomposition,
+    Domain,
+    Either,
+    Equals,
+    Exists,
+    Forall,
+    Imply,
+    InitialNetwork,
+    Method,
+    Not,
+    Or,
+    Ordering,
+    Parameter,
+    Plan,
+    PlanStep,
+    Predicate,
+    Problem,
+    Subtask,
+    Task,
+    TaskAnnotations,
+    TaskNetwork,
+    TypeDecl,
+    Var,
+    When,
+)
+from .diagnostics import Diagnostic, ParseError, Related, Report, Severity
+from .source import Source, Span
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .goals import goal_problem as goal_problem
+    from .parsing import extract as extract
+    from .parsing import parse as parse
+    from .parsing import parse_domain as parse_domain
+    from .parsing import parse_plan as parse_plan
+    from .parsing import parse_problem as parse_problem
+    from .parsing import parse_tasks as parse_tasks
+    from .planner import PlanResult as PlanResult
+    from .planner import PlanStatus as PlanStatus
+    from .planner import plan as plan
+    from .validate import validate as validate
+    from .verify import verify as verify
+    from .writer import dump as dump
+    from .writer import dumps as dumps
+    from .writer import write_plan as write_plan
+
+__version__ = "0.1.0"
+
+_LAZY: dict[str, str] = {
+    "parse": "hddl.parsing",
+    "parse_domain": "hddl.parsing",
+    "parse_problem": "hddl.parsing",
+    "parse_tasks": "hddl.parsing",
+    "parse_plan": "hddl.parsing",
+    "extract": "hddl.parsing",
+    "dumps": "hddl.writer",
+    "dump": "hddl.writer",
+    "write_plan": "hddl.writer",
+    "validate": "hddl.validate",
+    "plan": "hddl.planner",
+    "PlanResult": "hddl.planner",
+    "PlanStatus": "hddl.planner",
+    "verify": "hddl.verify",
+    "goal_problem": "hddl.goals",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'hddl' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_LAZY])
+
+
+__all__ = [
+    "Action",
+    "And",
+    "Atom",
+    "Const",
+    "Decomposition",
+    "Diagnostic",
+    "Domain",
+    "Either",
+    "Equals",
+    "Exists",
+    "Forall",
+    "Imply",
+    "InitialNetwork",
+    "Method",
+    "Not",
+    "Or",
+    "Ordering",
+    "Parameter",
+    "ParseError",
+    "Plan",
+    "PlanStep",
+    "Predicate",
+    "Problem",
+    "Related",
+    "Report",
+    "Severity",
+    "Source",
+    "Span",
+    "Subtask",
+    "Task",
+    "TaskAnnotations",
+    "TaskNetwork",
+    "TypeDecl",
+    "Var",
+    "When",
+    *_LAZY,
+]

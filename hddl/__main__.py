@@ -1,0 +1,5 @@
+import sys
+
+from hddl.cli import main
+
+sys.exit(main())

@@ -1,0 +1,41 @@
+"""Shared test helpers: where the corpora are, and how to skip without them."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+
+
+def corpora_root() -> Path | None:
+    """The shared corpora folder from HDDL_CORPORA (relative paths are taken from the repo root)."""
+    value = os.environ.get("HDDL_CORPORA")
+    if not value:
+        return None
+    p = Path(value)
+    if not p.is_absolute():
+        p = (ROOT / p).resolve()
+    return p if p.is_dir() else None
+
+
+def require_corpora() -> Path:
+    """The corpora root, or skip (or fail, with HDDL_REQUIRE_CORPORA=1) with a clear reason."""
+    root = corpora_root()
+    if root is None:
+        reason = (
+            "needs the shared corpora: set HDDL_CORPORA to the folder holding ipc2020/ and "
+            f"vision2htn/ (got {os.environ.get('HDDL_CORPORA')!r})"
+        )
+        if os.environ.get("HDDL_REQUIRE_CORPORA") == "1":
+            pytest.fail(reason)
+        pytest.skip(reason)
+    return root
+
+
+@pytest.fixture
+def corpora() -> Path:
+    return require_corpora()

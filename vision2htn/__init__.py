@@ -1,0 +1,40 @@
+"""vision2htn — learn hierarchical task networks (HDDL) from visual demonstrations.
+
+>>> import vision2htn
+>>> callable(vision2htn.learn)
+True
+
+The public API is imported lazily, so ``import vision2htn`` stays fast.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .evaluate import Evaluation as Evaluation
+    from .evaluate import evaluate as evaluate
+    from .learn import LearnResult as LearnResult
+    from .learn import learn as learn
+
+__version__ = "0.1.0"
+
+_LAZY: dict[str, str] = {
+    "learn": "vision2htn.learn",
+    "LearnResult": "vision2htn.learn",
+    "evaluate": "vision2htn.evaluate",
+    "Evaluation": "vision2htn.evaluate",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'vision2htn' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+__all__ = list(_LAZY)

@@ -1,0 +1,5 @@
+import sys
+
+from vision2htn.cli import main
+
+sys.exit(main())
