@@ -1,0 +1,76 @@
+"""What a planner returns: a status enum, the plan with its decomposition, and statistics.
+
+Shared by the embedded planner and the external backends, so callers never care which ran.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..ast import Plan
+
+__all__ = ["PlanResult", "PlanStats", "PlanStatus"]
+
+
+class PlanStatus(str, enum.Enum):
+    SOLVED = "solved"
+    #: proven: the search space was exhausted
+    UNSOLVABLE = "unsolvable"
+    TIMEOUT = "timeout"
+    MEMOUT = "memout"
+    #: the input could not be planned on (invalid domain/problem, tool failure); see ``message``
+    ERROR = "error"
+
+
+@dataclass(slots=True)
+class PlanStats:
+    """Sizes and timings of one planner run (seconds)."""
+
+    facts: int = 0
+    ground_actions: int = 0
+    ground_tasks: int = 0
+    ground_methods: int = 0
+    nodes_expanded: int = 0
+    nodes_generated: int = 0
+    time_ground: float = 0.0
+    time_search: float = 0.0
+    time_total: float = 0.0
+    search: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "facts": self.facts,
+            "ground_actions": self.ground_actions,
+            "ground_tasks": self.ground_tasks,
+            "ground_methods": self.ground_methods,
+            "nodes_expanded": self.nodes_expanded,
+            "nodes_generated": self.nodes_generated,
+            "time_ground": self.time_ground,
+            "time_search": self.time_search,
+            "time_total": self.time_total,
+            "search": self.search,
+            **({"extra": self.extra} if self.extra else {}),
+        }
+
+
+@dataclass(slots=True)
+class PlanResult:
+    """The outcome of planning.
+
+    ``plan`` is set exactly when ``status`` is SOLVED; it holds the primitive steps and the
+    decomposition (method applications) as in the IPC 2020 plan format.
+    """
+
+    status: PlanStatus
+    plan: Plan | None = None
+    message: str = ""
+    stats: PlanStats = field(default_factory=PlanStats)
+    #: which planner produced it ("embedded", "panda")
+    planner: str = "embedded"
+
+    @property
+    def solved(self) -> bool:
+        return self.status is PlanStatus.SOLVED
