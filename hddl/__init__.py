@@ -49,7 +49,11 @@ from .diagnostics import Diagnostic, ParseError, Related, Report, Severity
 from .source import Source, Span
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .export import to_dict as to_dict
+    from .export import to_json as to_json
     from .goals import goal_problem as goal_problem
+    from .parsing import load as load
+    from .roots import root_tasks as root_tasks
     from .parsing import extract as extract
     from .parsing import parse as parse
     from .parsing import parse_domain as parse_domain
@@ -83,6 +87,10 @@ _LAZY: dict[str, str] = {
     "PlanStatus": "hddl.planner",
     "verify": "hddl.verify",
     "goal_problem": "hddl.goals",
+    "root_tasks": "hddl.roots",
+    "to_json": "hddl.export",
+    "to_dict": "hddl.export",
+    "load": "hddl.parsing",
 }
 
 
