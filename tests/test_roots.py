@@ -10,7 +10,7 @@ import hddl
 from hddl.ast import Domain, Method, Subtask, Task, TaskNetwork
 from hddl.roots import root_tasks
 
-from .conftest import require_corpora
+from conftest import require_corpora
 
 
 def _method(name: str, task: str, *subtasks: str) -> Method:
