@@ -28,8 +28,7 @@
     stage1 stage2 stage3 - stage
   )
   (:init
-    (at alex l1)
-    (empty alex)
+    (at alex l1) (empty alex)
     (connected l1 l2) (connected l2 l1)
     (connected l2 l3) (connected l3 l2)
     (station-at onion-pile l1)
@@ -40,8 +39,7 @@
     (dispenses bowl-pile bowl)
     (zero n0) (next n0 n1) (next n1 n2)
     (first-stage stage1) (next-stage stage1 stage2) (next-stage stage2 stage3) (final-stage stage3)
-    (pot-idle pot1)
-    (in-pot pot1 onion n0) (in-pot pot1 tomato n0)
+    (pot-idle pot1) (in-pot pot1 onion n0) (in-pot pot1 tomato n0)
     (recipe onion-soup onion n2 tomato n0)
   )
   (:goal (and (delivered onion-soup)))

@@ -1,7 +1,6 @@
 ; Three cooks in a row of kitchen areas joined by two tables: Alex (left) has the onions, Bob
 ; (middle) the two pots and the bowls, Cindy (right) the tomatoes and the delivery spot.  Three
-; soups: onion, tomato, and mixed.  Onions and tomatoes go to Bob over the tables, the soups go
-; to Cindy over t2.
+; soups: onion, tomato, and mixed.
 ;
 ;   x:  0  1  2  3  4  5  6  7  8  9  10
 ;   y0  #  O  #  #  P  B  P  #  #  M  #      O onion pile, M tomato pile, B bowl pile,
@@ -30,7 +29,7 @@
     alex bob cindy - agent
     t1 t2 - table
     a1 a2 b1 b2 b3 c1 c2 - location
-    onion-pile tomato-pile bowl-pile - pile
+    onion-pile bowl-pile tomato-pile - pile
     pot1 pot2 - pot
     delivery1 - delivery
     onion tomato - ingredient

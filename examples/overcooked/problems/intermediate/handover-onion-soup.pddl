@@ -1,5 +1,5 @@
 ; Two kitchen areas joined only by a table: Alex has the onions and the bowls, Bob has the pot
-; and the delivery spot, so every onion and the bowl must be handed over on table t1.
+; and the delivery spot, so both onions and the bowl must be handed over on table t1.
 ;
 ;   x:  0  1  2  3  4  5  6
 ;   y0  #  O  B  #  P  D  #      O onion pile, B bowl pile, P pot, D delivery, T table
@@ -46,8 +46,7 @@
     (dispenses bowl-pile bowl)
     (zero n0) (next n0 n1) (next n1 n2)
     (first-stage stage1) (next-stage stage1 stage2) (next-stage stage2 stage3) (final-stage stage3)
-    (pot-idle pot1)
-    (in-pot pot1 onion n0) (in-pot pot1 tomato n0)
+    (pot-idle pot1) (in-pot pot1 onion n0) (in-pot pot1 tomato n0)
     (recipe onion-soup onion n2 tomato n0)
   )
   (:goal (and (delivered onion-soup)))
