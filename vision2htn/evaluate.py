@@ -1,0 +1,836 @@
+"""Evaluate one HDDL domain on PDDL problem sets: goal problems, planning, plan verification.
+
+For every PDDL problem of every set (basic, intermediate, hard) :func:`evaluate` builds the goal
+problem (``hddl.goal_problem``), solves it (``hddl.plan``, or PANDA with ``planner="panda"``),
+verifies the plan (``hddl.verify``) and records a :class:`ProblemStatus`, the times and the plan
+length.  A problem that is itself flawed (unreadable, undeclared objects, a malformed goal) is
+reported as ``FLAWED_PROBLEM`` and not counted against the domain.  A domain that does not parse,
+or whose validation finds errors, is ``INVALID_DOMAIN`` on every (sound) problem.
+
+Problems run in parallel processes; each result is appended to a JSONL journal (``out``) as
+soon as it completes and is fsync'ed, so an interrupted evaluation resumes where it stopped.
+When all problems are done the journal is rewritten, atomically, in the fixed order of the
+results (level, then problem name in natural order).
+
+>>> import vision2htn, pathlib
+>>> ev = vision2htn.evaluate("domain.hddl", {"basic": ["p1.pddl"]})  # doctest: +SKIP
+>>> ev.success_rate("basic"), ev.domain.n_methods  # doctest: +SKIP
+(1.0, 7)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import enum
+import hashlib
+import importlib
+import inspect
+import json
+import multiprocessing
+import os
+import re
+import tempfile
+import time
+from collections import deque
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+import hddl
+
+from .config import LEVELS
+
+__all__ = [
+    "DiagnosticRecord",
+    "DomainSummary",
+    "Evaluation",
+    "EvaluationError",
+    "ProblemResult",
+    "ProblemStatus",
+    "SetSummary",
+    "append_line",
+    "atomic_write_text",
+    "evaluate",
+    "evaluate_many",
+    "problem_files",
+]
+
+Planner = Literal["embedded", "panda"]
+RootsMode = Literal["auto", "marked", "top", "all"]
+
+#: goal-problem diagnostics that blame the PDDL problem rather than the domain
+_PROBLEM_CODES = frozenset({"H940", "H941", "H942", "H945", "H001"})
+
+
+class EvaluationError(ValueError):
+    """Bad arguments to :func:`evaluate` (missing files, no problems); the message says which."""
+
+
+class ProblemStatus(str, enum.Enum):
+    """The verdict on one problem."""
+
+    SOLVED = "solved"
+    #: proven: the planner exhausted the search space
+    UNSOLVABLE = "unsolvable"
+    TIMEOUT = "timeout"
+    MEMOUT = "memout"
+    #: the planner failed (or its process died); see ``message``
+    ERROR = "error"
+    #: the PDDL problem itself is flawed; not counted against the domain
+    FLAWED_PROBLEM = "flawed-problem"
+    #: the domain does not parse or does not validate, so nothing was planned
+    INVALID_DOMAIN = "invalid-domain"
+    #: the planner returned a plan that the verifier rejects
+    PLAN_REJECTED = "plan-rejected"
+
+    @property
+    def counted(self) -> bool:
+        """Whether the problem counts in the success rate (every status but FLAWED_PROBLEM)."""
+        return self is not ProblemStatus.FLAWED_PROBLEM
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class DiagnosticRecord(_Model):
+    """A :class:`hddl.Diagnostic` as plain data."""
+
+    code: str
+    severity: str
+    message: str
+    file: str | None = None
+    line: int | None = None
+    column: int | None = None
+    hint: str | None = None
+    context: str | None = None
+
+    @classmethod
+    def of(cls, d: hddl.Diagnostic) -> DiagnosticRecord:
+        s = d.span
+        return cls(code=d.code, severity=d.severity.value, message=d.message,
+                   file=s.file if s else None, line=s.line if s else None,
+                   column=s.column if s else None, hint=d.hint, context=d.context)
+
+    def __str__(self) -> str:
+        where = f"{self.file or '<string>'}:{self.line}:{self.column}: " if self.line else ""
+        return f"{where}{self.severity}[{self.code}]: {self.message}"
+
+
+class ProblemResult(_Model):
+    """The outcome on one PDDL problem."""
+
+    level: str
+    #: the problem file
+    problem: str
+    #: the file name without suffix
+    name: str
+    status: ProblemStatus
+    #: planner time (seconds; the planner's own total when it reports one)
+    time: float = 0.0
+    #: the whole chain: goal problem, planning, verification (seconds)
+    wall: float = 0.0
+    plan_length: int | None = None
+    planner: str = "embedded"
+    message: str = ""
+    diagnostics: list[DiagnosticRecord] = Field(default_factory=list)
+    stats: dict[str, Any] = Field(default_factory=dict)
+    #: identifies the domain text and settings the result belongs to (resuming checks it)
+    key: str = ""
+
+
+class DomainSummary(_Model):
+    """Size and validity of the evaluated domain."""
+
+    name: str | None
+    file: str | None
+    digest: str
+    parsed: bool
+    valid: bool
+    n_tasks: int | None = None
+    n_methods: int | None = None
+    n_actions: int | None = None
+    #: primitive actions that no method uses as a subtask
+    unused_actions: list[str] = Field(default_factory=list)
+    root_tasks: list[str] = Field(default_factory=list)
+    errors: int = 0
+    warnings: int = 0
+    diagnostics: list[DiagnosticRecord] = Field(default_factory=list)
+
+
+class SetSummary(_Model):
+    level: str
+    problems: int
+    #: problems that count (all but the flawed ones)
+    counted: int
+    solved: int
+    flawed: int
+    #: solved / counted; None when no problem counts
+    success_rate: float | None
+    statuses: dict[str, int] = Field(default_factory=dict)
+
+
+class Evaluation(_Model):
+    """Everything :func:`evaluate` found, in a fixed order; ``to_json()``/``read()`` round-trip."""
+
+    domain: DomainSummary
+    planner: str
+    timeout: float
+    roots: str
+    results: list[ProblemResult]
+    sets: list[SetSummary]
+    wall: float = 0.0
+
+    def success_rate(self, level: str) -> float | None:
+        """The success rate on a problem set (``None`` when the set is absent or all flawed)."""
+        for s in self.sets:
+            if s.level == level:
+                return s.success_rate
+        return None
+
+    @property
+    def success(self) -> dict[str, float | None]:
+        return {s.level: s.success_rate for s in self.sets}
+
+    def to_json(self) -> str:
+        return self.model_dump_json(indent=2)
+
+    def write(self, path: str | Path) -> None:
+        """Write as JSON, atomically."""
+        atomic_write_text(Path(path), self.to_json() + "\n")
+
+    @classmethod
+    def read(cls, path: str | Path) -> Evaluation:
+        return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
+
+    def table(self) -> str:
+        """A plain-text table of the results and the success rate per set."""
+        rows = [("level", "problem", "status", "time", "length")]
+        for r in self.results:
+            rows.append((r.level, r.name, r.status.value, f"{r.time:.2f}",
+                         "" if r.plan_length is None else str(r.plan_length)))
+        widths = [max(len(row[i]) for row in rows) for i in range(5)]
+        lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip() for row in rows]
+        for s in self.sets:
+            rate = "n/a" if s.success_rate is None else f"{100 * s.success_rate:.0f}%"
+            lines.append(f"{s.level}: {s.solved}/{s.counted} solved ({rate})"
+                         + (f", {s.flawed} flawed problem(s) not counted" if s.flawed else ""))
+        return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------
+# files
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically: a temporary file in the same folder, fsync,
+    ``os.replace``, then fsync of the folder (so the rename survives a crash)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover - e.g. Windows
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover
+        pass
+    finally:
+        os.close(fd)
+
+
+def append_line(path: Path, line: str) -> None:
+    """Append one line (a single write, then fsync): a crash leaves at most a partial last
+    line, which readers skip."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = (line.rstrip("\n") + "\n").encode("utf-8")
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, data)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def read_jsonl(path: Path) -> list[dict[str, Any]]:
+    """The complete JSON lines of a journal (a torn last line is skipped)."""
+    out: list[dict[str, Any]] = []
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except FileNotFoundError:
+        return out
+    for line in text.splitlines():
+        line = line.strip()
+        if not line:
+            continue
+        try:
+            value = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(value, dict):
+            out.append(value)
+    return out
+
+
+def _natural_key(name: str) -> tuple[Any, ...]:
+    return tuple(int(t) if t.isdigit() else t.casefold() for t in re.split(r"(\d+)", name))
+
+
+def _level_rank(level: str) -> tuple[int, str]:
+    return (LEVELS.index(level) if level in LEVELS else len(LEVELS), level)
+
+
+_PROBLEM_SUFFIXES = (".pddl", ".hddl")
+
+
+def _files_in(folder: Path) -> list[Path]:
+    return sorted((p for p in folder.iterdir() if p.is_file() and p.suffix.lower()
+                   in _PROBLEM_SUFFIXES), key=lambda p: _natural_key(p.name))
+
+
+def problem_files(problem_sets: Mapping[str, str | Path | Sequence[str | Path]] | str | Path,
+                  ) -> dict[str, list[Path]]:
+    """Normalise problem sets to ``level -> files`` in natural file-name order.
+
+    Accepts a mapping from level to a folder, a file or a list of files, or one folder whose
+    subfolders are the levels (``basic/ intermediate/ hard/``; a ``pddl_problems/`` folder
+    inside it is looked into as the study lays its files out).
+
+    >>> problem_files({"basic": []})
+    {'basic': []}
+    """
+    out: dict[str, list[Path]] = {}
+    if isinstance(problem_sets, (str, Path)):
+        root = Path(problem_sets)
+        if not root.is_dir():
+            raise EvaluationError(f"problem sets: not a folder: {root}")
+        if not any(p.is_dir() and p.name in LEVELS for p in root.iterdir()) and (
+                root / "pddl_problems").is_dir():
+            root = root / "pddl_problems"
+        subs = sorted((p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")),
+                      key=lambda p: _level_rank(p.name))
+        if not subs:
+            raise EvaluationError(f"problem sets: {root} has no level subfolders "
+                                  f"(expected {', '.join(LEVELS)})")
+        for sub in subs:
+            out[sub.name] = _files_in(sub)
+        return out
+    for level in sorted(problem_sets, key=_level_rank):
+        value = problem_sets[level]
+        files: list[Path] = []
+        items = [value] if isinstance(value, (str, Path)) else list(value)
+        for item in items:
+            p = Path(item)
+            if p.is_dir():
+                files.extend(_files_in(p))
+            elif p.is_file():
+                files.append(p)
+            else:
+                raise EvaluationError(f"problem set {level!r}: no such file or folder: {p}")
+        out[level] = files
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# the work of one problem (runs in a worker process)
+
+
+@dataclass(frozen=True, slots=True)
+class _Job:
+    index: int
+    level: str
+    problem: str
+    domain_text: str
+    domain_file: str | None
+    digest: str
+    tasks_text: str | None
+    tasks_file: str | None
+    roots: str
+    planner: str
+    timeout: float
+    memory_mb: int | None
+    #: the domain is invalid: only check whether the problem is flawed
+    check_only: bool
+    key: str
+
+
+_CACHE: dict[tuple[str, str], Any] = {}
+
+
+def _parse_cached(kind: str, text: str, file: str | None) -> Any:
+    k = (kind, hashlib.sha256(f"{file}\0{text}".encode()).hexdigest())
+    if k not in _CACHE:
+        if len(_CACHE) > 64:
+            _CACHE.clear()
+        fn = hddl.parse_domain if kind == "domain" else hddl.parse_tasks
+        _CACHE[k] = _call_parse(fn, text, file)
+    return _CACHE[k]
+
+
+def _call_parse(fn: Callable[..., Any], text: str, file: str | None) -> Any:
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):  # pragma: no cover
+        params = {}  # type: ignore[assignment]
+    for name in ("path", "file", "filename"):
+        if name in params:
+            return fn(text, **{name: file})
+    return fn(text)
+
+
+def _records(diags: Iterable[hddl.Diagnostic]) -> list[DiagnosticRecord]:
+    return [DiagnosticRecord.of(d) for d in diags]
+
+
+def _goal_error_diagnostics(exc: BaseException) -> list[hddl.Diagnostic] | None:
+    """The diagnostics carried by a goal-problem exception (``None``: not such an exception)."""
+    diags = getattr(exc, "diagnostics", None)
+    if diags is None:
+        report = getattr(exc, "report", None)
+        diags = getattr(report, "diagnostics", None)
+    if diags is None:
+        return None
+    return [d for d in diags if isinstance(d, hddl.Diagnostic)]
+
+
+def _result(job: _Job, status: ProblemStatus, start: float, **kw: Any) -> ProblemResult:
+    return ProblemResult(level=job.level, problem=job.problem, name=Path(job.problem).stem,
+                         status=status, wall=time.perf_counter() - start, planner=job.planner,
+                         key=job.key, **kw)
+
+
+def _build_goal_problem(job: _Job, domain: Any, problem: Any, tasks: Any) -> Any:
+    return hddl.goal_problem(domain, problem, tasks=tasks, roots=job.roots)
+
+
+def _run_planner(job: _Job, domain: Any, problem: Any) -> hddl.PlanResult:
+    if job.planner == "panda":
+        panda = importlib.import_module("hddl.backends.panda")
+        return panda.plan(domain, problem, timeout=job.timeout)  # type: ignore[no-any-return]
+    kwargs: dict[str, Any] = {"timeout": job.timeout}
+    if job.memory_mb is not None:
+        kwargs["memory_mb"] = job.memory_mb
+    return hddl.plan(domain, problem, **kwargs)
+
+
+def _split_goal(goal: Any, domain: Any) -> tuple[Any, Any]:
+    """``goal_problem`` returns a problem, or ``(domain, problem)`` when it extends the domain."""
+    if isinstance(goal, tuple) and len(goal) == 2:
+        return goal[0], goal[1]
+    d = getattr(goal, "domain", None)
+    p = getattr(goal, "problem", None)
+    if isinstance(d, hddl.Domain) and isinstance(p, hddl.Problem):
+        return d, p
+    return domain, goal
+
+
+def _solve(job: _Job) -> ProblemResult:
+    start = time.perf_counter()
+    try:
+        return _solve_inner(job, start)
+    except Exception as exc:  # a planner bug must not take the evaluation down
+        return _result(job, ProblemStatus.ERROR, start, message=f"{type(exc).__name__}: {exc}")
+
+
+def _solve_inner(job: _Job, start: float) -> ProblemResult:
+    domain = None
+    try:
+        domain = _parse_cached("domain", job.domain_text, job.domain_file)
+    except hddl.ParseError:
+        if not job.check_only:
+            raise
+    tasks = None
+    if job.tasks_text is not None:
+        try:
+            tasks = _parse_cached("tasks", job.tasks_text, job.tasks_file)
+        except hddl.ParseError:
+            tasks = None  # reported once by evaluate(); goal problems then use the wrapper
+    path = Path(job.problem)
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        return _result(job, ProblemStatus.FLAWED_PROBLEM, start,
+                       message=f"{path}: cannot read: {exc.strerror or exc}")
+    try:
+        problem = _call_parse(hddl.parse_problem, text, str(path))
+    except hddl.ParseError as exc:
+        return _result(job, ProblemStatus.FLAWED_PROBLEM, start,
+                       message=f"{path}: does not parse", diagnostics=_records(exc.diagnostics))
+    if domain is None:
+        return _result(job, ProblemStatus.INVALID_DOMAIN, start,
+                       message="the domain does not parse")
+    try:
+        goal = _build_goal_problem(job, domain, problem, tasks)
+    except Exception as exc:
+        diags = _goal_error_diagnostics(exc)
+        if diags is None:
+            raise
+        errors = [d for d in diags if d.severity is hddl.Severity.ERROR] or diags
+        if any(d.code in _PROBLEM_CODES for d in errors):
+            first = next(d for d in errors if d.code in _PROBLEM_CODES)
+            return _result(job, ProblemStatus.FLAWED_PROBLEM, start, message=str(first),
+                           diagnostics=_records(diags))
+        msg = str(errors[0]) if errors else str(exc)
+        status = ProblemStatus.INVALID_DOMAIN if job.check_only or errors else ProblemStatus.ERROR
+        return _result(job, status, start, message=f"no goal problem: {msg}",
+                       diagnostics=_records(diags))
+    if job.check_only:
+        return _result(job, ProblemStatus.INVALID_DOMAIN, start,
+                       message="the domain is invalid; not planned")
+    gdomain, gproblem = _split_goal(goal, domain)
+    res = _run_planner(job, gdomain, gproblem)
+    stats = res.stats.to_dict()
+    ptime = float(res.stats.time_total) or 0.0
+    status_map = {
+        hddl.PlanStatus.UNSOLVABLE: ProblemStatus.UNSOLVABLE,
+        hddl.PlanStatus.TIMEOUT: ProblemStatus.TIMEOUT,
+        hddl.PlanStatus.MEMOUT: ProblemStatus.MEMOUT,
+        hddl.PlanStatus.ERROR: ProblemStatus.ERROR,
+    }
+    if res.status is not hddl.PlanStatus.SOLVED or res.plan is None:
+        st = status_map.get(res.status, ProblemStatus.ERROR)
+        return _result(job, st, start, time=ptime or time.perf_counter() - start,
+                       message=res.message, stats=stats)
+    report = hddl.verify(gdomain, gproblem, res.plan)
+    if not report.ok:
+        return _result(job, ProblemStatus.PLAN_REJECTED, start, time=ptime,
+                       plan_length=len(res.plan.steps), message=str(report.errors[0]),
+                       diagnostics=_records(report.errors), stats=stats)
+    return _result(job, ProblemStatus.SOLVED, start, time=ptime, plan_length=len(res.plan.steps),
+                   message=res.message, stats=stats)
+
+
+# ----------------------------------------------------------------------------------------------
+# running jobs in processes
+
+
+def _kill_workers(executor: ProcessPoolExecutor) -> None:
+    procs = getattr(executor, "_processes", None) or {}
+    for p in list(procs.values()):
+        with contextlib.suppress(Exception):  # already gone
+            p.kill()
+    executor.shutdown(wait=False, cancel_futures=True)
+
+
+def _run_jobs(jobs: Sequence[_Job], workers: int,
+              on_result: Callable[[_Job, ProblemResult], None]) -> dict[int, ProblemResult]:
+    """Run the jobs in a process pool, at most ``workers`` at once.
+
+    A job still running well past its planner deadline (the planner enforces its limit from
+    inside; this is the backstop) is recorded as TIMEOUT and its worker killed; a worker that
+    dies is retried once in a fresh pool, then recorded as ERROR.
+    """
+    results: dict[int, ProblemResult] = {}
+    if not jobs:
+        return results
+    ctx = multiprocessing.get_context("spawn")
+    pending: deque[_Job] = deque(jobs)
+    tries: dict[int, int] = {}
+    inflight: dict[Future[ProblemResult], tuple[_Job, float]] = {}
+    executor: ProcessPoolExecutor | None = None
+    n = max(1, min(workers, len(jobs)))
+
+    def record(res: ProblemResult, job: _Job) -> None:
+        results[job.index] = res
+        on_result(job, res)
+
+    try:
+        while pending or inflight:
+            if executor is None:
+                executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+            while pending and len(inflight) < n:
+                job = pending.popleft()
+                inflight[executor.submit(_solve, job)] = (job, time.monotonic())
+            done, _ = wait(list(inflight), timeout=0.5, return_when=FIRST_COMPLETED)
+            broken = False
+            for fut in done:
+                job, _started = inflight.pop(fut)
+                try:
+                    record(fut.result(), job)
+                except BrokenProcessPool:
+                    broken = True
+                    tries[job.index] = tries.get(job.index, 0) + 1
+                    if tries[job.index] >= 2:
+                        record(_result(job, ProblemStatus.ERROR, time.perf_counter(),
+                                       message="the planner process died (killed or out of "
+                                               "memory)"), job)
+                    else:
+                        pending.appendleft(job)
+                except Exception as exc:  # pickling problems and the like
+                    record(_result(job, ProblemStatus.ERROR, time.perf_counter(),
+                                   message=f"{type(exc).__name__}: {exc}"), job)
+            now = time.monotonic()
+            overdue = [f for f, (job, t0) in inflight.items()
+                       if now - t0 > job.timeout * 1.5 + 30]
+            if overdue or broken:
+                for f in overdue:
+                    job, t0 = inflight.pop(f)
+                    record(_result(job, ProblemStatus.TIMEOUT, time.perf_counter(),
+                                   time=now - t0,
+                                   message=f"the planner ignored its {job.timeout:g} s limit; "
+                                           f"stopped after {now - t0:.0f} s"), job)
+                for _f, (job, _t0) in sorted(inflight.items(), key=lambda x: -x[1][0].index):
+                    pending.appendleft(job)
+                inflight.clear()
+                _kill_workers(executor)
+                executor = None
+    finally:
+        if executor is not None:
+            if inflight:
+                _kill_workers(executor)
+            else:
+                executor.shutdown(wait=True)
+    return results
+
+
+# ----------------------------------------------------------------------------------------------
+# preparing and assembling
+
+
+def _digest(*parts: str | None) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update((p or "").encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def _read(path: Path, what: str) -> str:
+    try:
+        return path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise EvaluationError(f"{what}: cannot read {path}: {exc.strerror or exc}") from None
+
+
+def _summarize_domain(text: str, file: str | None, digest: str, roots: str,
+                      ) -> tuple[DomainSummary, Any]:
+    try:
+        domain = _call_parse(hddl.parse_domain, text, file)
+    except hddl.ParseError as exc:
+        recs = _records(exc.diagnostics)
+        return DomainSummary(name=None, file=file, digest=digest, parsed=False, valid=False,
+                             errors=sum(r.severity == "error" for r in recs),
+                             diagnostics=recs), None
+    report = hddl.validate(domain)
+    used = {hddl.ast.key(s.task) for m in domain.methods for s in m.subtasks}
+    unused = [a.name for a in domain.actions if hddl.ast.key(a.name) not in used]
+    try:
+        roots_found = [t.name for t in hddl.root_tasks(domain, roots)]
+    except Exception:
+        roots_found = []
+    return DomainSummary(
+        name=domain.name, file=file, digest=digest, parsed=True, valid=report.ok,
+        n_tasks=len(domain.tasks), n_methods=len(domain.methods), n_actions=len(domain.actions),
+        unused_actions=unused, root_tasks=roots_found, errors=len(report.errors),
+        warnings=len(report.warnings), diagnostics=_records(report.diagnostics),
+    ), domain
+
+
+@dataclass(slots=True)
+class _Prepared:
+    summary: DomainSummary
+    jobs: list[_Job]
+    order: list[tuple[str, Path]]
+    planner: str
+    timeout: float
+    roots: str
+    out: Path | None
+    reused: dict[tuple[str, str], ProblemResult]
+
+
+def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any, roots: str,
+             planner: str, timeout: float, memory_mb: int | None, plan_invalid: bool,
+             out: Path | None, first_index: int = 0) -> _Prepared:
+    if planner not in ("embedded", "panda"):
+        raise EvaluationError(f"unknown planner {planner!r} (expected 'embedded' or 'panda')")
+    if isinstance(domain, hddl.Domain):
+        text, file = hddl.dumps(domain), None
+    else:
+        file = str(domain)
+        text = _read(Path(domain), "domain")
+    tasks_text: str | None = None
+    tasks_file: str | None = None
+    if isinstance(tasks, hddl.TaskAnnotations):
+        tasks_text = hddl.dumps(tasks)
+    elif tasks is not None:
+        tasks_file = str(tasks)
+        tasks_text = _read(Path(tasks), "tasks")
+    digest = _digest(text)
+    summary, _ast = _summarize_domain(text, file, digest, roots)
+    if tasks_text is not None:
+        try:
+            _call_parse(hddl.parse_tasks, tasks_text, tasks_file)
+        except hddl.ParseError as exc:
+            summary.diagnostics.extend(_records(exc.diagnostics))
+    sets = problem_files(problem_sets)
+    key = _digest(digest, tasks_text, roots, planner, repr(float(timeout)))
+    reused: dict[tuple[str, str], ProblemResult] = {}
+    if out is not None:
+        for rec in read_jsonl(out):
+            try:
+                r = ProblemResult.model_validate(rec)
+            except ValueError:
+                continue
+            if r.key == key:
+                reused[(r.level, r.problem)] = r
+    check_only = not summary.parsed or (not summary.valid and not plan_invalid)
+    order: list[tuple[str, Path]] = []
+    jobs: list[_Job] = []
+    for level, files in sets.items():
+        for f in files:
+            order.append((level, f))
+            if (level, str(f)) in reused:
+                continue
+            jobs.append(_Job(index=first_index + len(jobs), level=level, problem=str(f),
+                             domain_text=text, domain_file=file, digest=digest,
+                             tasks_text=tasks_text, tasks_file=tasks_file, roots=roots,
+                             planner=planner, timeout=float(timeout), memory_mb=memory_mb,
+                             check_only=check_only, key=key))
+    return _Prepared(summary, jobs, order, planner, float(timeout), roots, out, reused)
+
+
+def _assemble(prep: _Prepared, fresh: Mapping[int, ProblemResult], wall: float) -> Evaluation:
+    by_key = dict(prep.reused)
+    for job in prep.jobs:
+        r = fresh.get(job.index)
+        if r is not None:
+            by_key[(job.level, job.problem)] = r
+    results = [by_key[(lv, str(f))] for lv, f in prep.order if (lv, str(f)) in by_key]
+    results.sort(key=lambda r: (_level_rank(r.level), _natural_key(r.name), r.problem))
+    sets: list[SetSummary] = []
+    levels = sorted({lv for lv, _ in prep.order}, key=_level_rank)
+    for level in levels:
+        rs = [r for r in results if r.level == level]
+        counted = [r for r in rs if r.status.counted]
+        solved = sum(r.status is ProblemStatus.SOLVED for r in counted)
+        statuses: dict[str, int] = {}
+        for r in rs:
+            statuses[r.status.value] = statuses.get(r.status.value, 0) + 1
+        sets.append(SetSummary(level=level, problems=len(rs), counted=len(counted),
+                               solved=solved, flawed=len(rs) - len(counted),
+                               success_rate=(solved / len(counted)) if counted else None,
+                               statuses=dict(sorted(statuses.items()))))
+    ev = Evaluation(domain=prep.summary, planner=prep.planner, timeout=prep.timeout,
+                    roots=prep.roots, results=results, sets=sets, wall=wall)
+    if prep.out is not None:
+        # the journal, now complete, in the evaluation's fixed order
+        atomic_write_text(prep.out, "".join(r.model_dump_json() + "\n" for r in results))
+    return ev
+
+
+def _workers(jobs: int | None) -> int:
+    if jobs is None:
+        return os.cpu_count() or 1
+    if jobs < 1:
+        raise EvaluationError(f"jobs must be at least 1 (got {jobs})")
+    return jobs
+
+
+def evaluate(
+    domain: str | Path | hddl.Domain,
+    problem_sets: Mapping[str, str | Path | Sequence[str | Path]] | str | Path,
+    *,
+    tasks: str | Path | hddl.TaskAnnotations | None = None,
+    roots: RootsMode = "auto",
+    planner: Planner = "embedded",
+    timeout: float = 60,
+    jobs: int | None = None,
+    out: str | Path | None = None,
+    memory_mb: int | None = None,
+    plan_invalid: bool = False,
+    on_result: Callable[[ProblemResult], None] | None = None,
+) -> Evaluation:
+    """Evaluate an HDDL domain on PDDL problem sets.
+
+    ``problem_sets`` maps a level (``basic``/``intermediate``/``hard``) to a folder, a file or
+    a list of files, or is one folder with level subfolders.  ``tasks`` is an annotated-tasks
+    file given to ``hddl.goal_problem``; ``roots`` how it picks root tasks.  ``jobs`` planner
+    processes run at once (default: the CPU count).  ``out`` is a JSONL journal: each result is
+    appended as it completes, results already in it (same domain text and settings) are
+    reused, and at the end it holds every result in order.  ``plan_invalid`` plans even when
+    validation finds errors (the default records INVALID_DOMAIN without planning).
+
+    >>> ev = evaluate("d.hddl", "problems/", jobs=2, out="eval.jsonl")  # doctest: +SKIP
+    >>> print(ev.table())  # doctest: +SKIP
+    """
+    start = time.perf_counter()
+    out_path = Path(out) if out is not None else None
+    prep = _prepare(domain, problem_sets, tasks=tasks, roots=roots, planner=planner,
+                    timeout=timeout, memory_mb=memory_mb, plan_invalid=plan_invalid, out=out_path)
+
+    def done(_job: _Job, res: ProblemResult) -> None:
+        if out_path is not None:
+            append_line(out_path, res.model_dump_json())
+        if on_result is not None:
+            on_result(res)
+
+    fresh = _run_jobs(prep.jobs, _workers(jobs), done)
+    return _assemble(prep, fresh, time.perf_counter() - start)
+
+
+@dataclass(frozen=True, slots=True)
+class EvalSpec:
+    """One domain to evaluate in :func:`evaluate_many`."""
+
+    domain: str | Path | hddl.Domain
+    problem_sets: Any
+    tasks: str | Path | hddl.TaskAnnotations | None = None
+    out: Path | None = None
+
+
+def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
+                  planner: Planner = "embedded", timeout: float = 60, jobs: int | None = None,
+                  memory_mb: int | None = None, plan_invalid: bool = False,
+                  on_result: Callable[[int, ProblemResult], None] | None = None,
+                  ) -> list[Evaluation]:
+    """Evaluate several domains with one pool of planner processes (so that a slow domain does
+    not leave cores idle); the evaluations come back in the order of ``specs``."""
+    start = time.perf_counter()
+    preps: list[_Prepared] = []
+    owner: dict[int, int] = {}
+    all_jobs: list[_Job] = []
+    for i, spec in enumerate(specs):
+        prep = _prepare(spec.domain, spec.problem_sets, tasks=spec.tasks, roots=roots,
+                        planner=planner, timeout=timeout, memory_mb=memory_mb,
+                        plan_invalid=plan_invalid, out=spec.out, first_index=len(all_jobs))
+        preps.append(prep)
+        for job in prep.jobs:
+            owner[job.index] = i
+        all_jobs.extend(prep.jobs)
+    # hardest first: long jobs started early finish with the rest
+    ordered = sorted(all_jobs, key=lambda j: (-_level_rank(j.level)[0], j.index))
+
+    def done(job: _Job, res: ProblemResult) -> None:
+        i = owner[job.index]
+        out = preps[i].out
+        if out is not None:
+            append_line(out, res.model_dump_json())
+        if on_result is not None:
+            on_result(i, res)
+
+    fresh = _run_jobs(ordered, _workers(jobs), done)
+    wall = time.perf_counter() - start
+    evs: list[Evaluation] = []
+    for prep in preps:
+        mine = {j.index: fresh[j.index] for j in prep.jobs if j.index in fresh}
+        evs.append(_assemble(prep, mine, wall))
+    return evs
