@@ -1,0 +1,1210 @@
+"""Reachability-pruned grounding of an HDDL domain and problem into integer form.
+
+The grounder turns the lifted AST into a :class:`GroundModel` the search works on:
+
+* facts are interned to bit positions; a state is a Python ``int`` used as a bitset;
+* predicates that no action changes are *static*: they are evaluated while grounding and never
+  become bits;
+* actions are instantiated by a join of their positive preconditions against the facts that are
+  reachable in the delete relaxation (computed to a fixpoint), then their full preconditions are
+  simplified against the static facts (equality, negation, ``forall``/``exists`` expanded over the
+  objects, disjunction and implication kept as small formula trees);
+* methods are instantiated bottom-up by a join over the ground instances of their subtasks and
+  their positive preconditions, iterated to a fixpoint over the compound tasks (a method whose
+  subtasks cannot be refined is never built); a method precondition becomes a hidden leading
+  primitive (as PANDA compiles it), ordered before every other subtask;
+* the initial network is the single method of an artificial top task (its ``:parameters`` are the
+  method's free variables), so existentially bound network parameters are grounded like any other;
+* finally top-down reachability from the top task, relaxed reachability of the remaining actions
+  and bottom-up removal of unrefinable tasks are iterated until nothing changes.
+
+>>> import hddl
+>>> d = hddl.parse_domain('''(define (domain d) (:predicates (p))
+...   (:task t) (:method m :parameters () :task (t) :ordered-subtasks (a))
+...   (:action a :parameters () :precondition () :effect (p)))''')
+>>> p = hddl.parse_problem('(define (problem q) (:domain d) (:htn :subtasks (t)) (:init))')
+>>> g = ground(d, p)
+>>> [a.name for a in g.actions], [t.name for t in g.tasks]
+(['a'], ['__top', 't'])
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Union
+
+from . import ast
+from .ast import key
+
+__all__ = [
+    "GroundAction",
+    "GroundError",
+    "GroundMethod",
+    "GroundModel",
+    "GroundTask",
+    "GroundTimeout",
+    "eval_formula",
+    "ground",
+]
+
+
+class GroundError(Exception):
+    """The input cannot be grounded (an undeclared name, an unsupported construct)."""
+
+
+class GroundTimeout(Exception):
+    """The deadline passed while grounding."""
+
+
+# A ground formula that is not a plain conjunction of literals: ("and"|"or", parts) or a literal
+# ("lit", bit, positive).  Plain conjunctions are kept as two bit masks instead (the fast path).
+GF = Union[bool, tuple[str, int, bool], tuple[str, tuple["GF", ...]]]
+
+
+def eval_formula(f: GF, state: int) -> bool:
+    """Evaluate a ground formula tree in ``state``."""
+    if f is True or f is False:
+        return f
+    assert isinstance(f, tuple)
+    tag = f[0]
+    if tag == "lit":
+        bit = f[1]
+        assert isinstance(bit, int)
+        return bool(state >> bit & 1) is f[2]
+    parts = f[1]
+    assert isinstance(parts, tuple)
+    if tag == "and":
+        return all(eval_formula(p, state) for p in parts)
+    return any(eval_formula(p, state) for p in parts)
+
+
+@dataclass(slots=True)
+class GroundAction:
+    """A ground primitive: preconditions as masks (plus rare formula trees), effects as masks.
+
+    ``hidden`` actions are compiled method preconditions; they never appear in a plan.
+    """
+
+    name: str
+    args: tuple[str, ...]
+    pre_pos: int
+    pre_neg: int
+    pre_extra: tuple[GF, ...]
+    add: int
+    delete: int
+    #: conditional effects: (pos, neg, extra, add, delete); conditions are read in the old state
+    cond: tuple[tuple[int, int, tuple[GF, ...], int, int], ...] = ()
+    hidden: bool = False
+
+    def applicable(self, state: int) -> bool:
+        if state & self.pre_pos != self.pre_pos or state & self.pre_neg:
+            return False
+        return all(eval_formula(f, state) for f in self.pre_extra)
+
+    def apply(self, state: int) -> int:
+        """Delete before add; conditional effects evaluated in the state before the action."""
+        if not self.cond:
+            return (state & ~self.delete) | self.add
+        add, delete = self.add, self.delete
+        for pos, neg, extra, cadd, cdel in self.cond:
+            if (
+                state & pos == pos
+                and not state & neg
+                and all(eval_formula(f, state) for f in extra)
+            ):
+                add |= cadd
+                delete |= cdel
+        return (state & ~delete) | add
+
+
+@dataclass(slots=True)
+class GroundTask:
+    name: str
+    args: tuple[str, ...]
+    methods: list[int] = field(default_factory=list)
+
+
+@dataclass(slots=True)
+class GroundMethod:
+    """A ground method.  ``subtasks`` are task ids (see :class:`GroundModel`), the hidden
+    precondition action first when there is one.  ``preds[i]`` are the indices of the subtasks
+    that must come before subtask ``i`` (``None``: totally ordered in list order)."""
+
+    name: str
+    task: int
+    subtasks: tuple[int, ...]
+    preds: tuple[frozenset[int], ...] | None
+    args: tuple[str, ...] = ()
+
+
+@dataclass(slots=True)
+class GroundModel:
+    """The ground problem.  Task ids ``0 .. len(actions)-1`` are primitive (the action of that
+    index); ids ``len(actions) + i`` are the compound ``tasks[i]``; the top task is
+    ``len(actions)`` (``tasks[0]``), with one method per grounding of the initial network."""
+
+    actions: list[GroundAction]
+    tasks: list[GroundTask]
+    methods: list[GroundMethod]
+    facts: list[str]
+    init: int
+    goal_pos: int
+    goal_neg: int
+    goal_extra: tuple[GF, ...]
+    #: False when the goal is unsatisfiable by construction (a static goal fact is false)
+    goal_possible: bool = True
+    total_order: bool = True
+    stats: dict[str, float | int] = field(default_factory=dict)
+
+    @property
+    def top(self) -> int:
+        return len(self.actions)
+
+    def is_primitive(self, t: int) -> bool:
+        return t < len(self.actions)
+
+    def task_name(self, t: int) -> str:
+        n = len(self.actions)
+        if t < n:
+            a = self.actions[t]
+            return f"({' '.join([a.name, *a.args])})"
+        g = self.tasks[t - n]
+        return f"({' '.join([g.name, *g.args])})"
+
+    def goal_holds(self, state: int) -> bool:
+        if state & self.goal_pos != self.goal_pos or state & self.goal_neg:
+            return False
+        return all(eval_formula(f, state) for f in self.goal_extra)
+
+
+# --------------------------------------------------------------------------------------------
+# lifted helpers
+
+TOP_NAME = "__top"
+PREC_PREFIX = "__method_precondition_"
+
+# a term compiled against a variable list: ("v", index) or ("c", object index)
+CTerm = tuple[str, int]
+
+
+class _Relation:
+    """A set of argument tuples with lazily built hash indexes on bound positions."""
+
+    __slots__ = ("indexes", "rows", "seen")
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[int, ...]] = []
+        self.seen: set[tuple[int, ...]] = set()
+        self.indexes: dict[tuple[int, ...], dict[tuple[int, ...], list[tuple[int, ...]]]] = {}
+
+    def add(self, row: tuple[int, ...]) -> bool:
+        if row in self.seen:
+            return False
+        self.seen.add(row)
+        self.rows.append(row)
+        for positions, index in self.indexes.items():
+            index.setdefault(tuple(row[i] for i in positions), []).append(row)
+        return True
+
+    def lookup(self, positions: tuple[int, ...], values: tuple[int, ...]) -> list[tuple[int, ...]]:
+        if not positions:
+            return self.rows
+        index = self.indexes.get(positions)
+        if index is None:
+            index = {}
+            for row in self.rows:
+                index.setdefault(tuple(row[i] for i in positions), []).append(row)
+            self.indexes[positions] = index
+        return index.get(values, [])
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+
+@dataclass(slots=True)
+class _Literal:
+    """A relational atom in a join: relation key and compiled terms."""
+
+    rel: str
+    terms: tuple[CTerm, ...]
+
+
+class _Deadline:
+    __slots__ = ("count", "deadline")
+
+    def __init__(self, deadline: float) -> None:
+        self.deadline = deadline
+        self.count = 0
+
+    def tick(self) -> None:
+        self.count += 1
+        if self.count & 0x3FF == 0 and time.monotonic() > self.deadline:
+            raise GroundTimeout
+
+
+class _Grounder:
+    def __init__(self, domain: ast.Domain, problem: ast.Problem, deadline: float) -> None:
+        self.domain = domain
+        self.problem = problem
+        self.clock = _Deadline(deadline)
+        # objects: domain constants first, then problem objects (first declaration wins)
+        self.obj_names: list[str] = []
+        self.obj_index: dict[str, int] = {}
+        declared: list[tuple[int, ast.TypeRef]] = []
+        for p in (*domain.constants, *problem.objects):
+            k = key(p.name)
+            if k in self.obj_index:
+                idx = self.obj_index[k]
+            else:
+                idx = len(self.obj_names)
+                self.obj_index[k] = idx
+                self.obj_names.append(p.name)
+            declared.append((idx, p.type))
+        # type hierarchy: type -> parents
+        parents: dict[str, set[str]] = {"object": set()}
+        for td in domain.types:
+            ps = parents.setdefault(key(td.name), set())
+            for t in ast.type_names(td.parent):
+                if key(t) != key(td.name):
+                    ps.add(key(t))
+                    parents.setdefault(key(t), set())
+        self.known_types = set(parents)
+
+        def ancestors(t: str) -> set[str]:
+            out = {t, "object"}
+            todo = [t]
+            while todo:
+                for q in parents.get(todo.pop(), ()):
+                    if q not in out:
+                        out.add(q)
+                        todo.append(q)
+            return out
+
+        members: dict[str, set[int]] = {"object": set(range(len(self.obj_names)))}
+        for idx, tref in declared:
+            for t in ast.type_names(tref):
+                for a in ancestors(key(t)):
+                    members.setdefault(a, set()).add(idx)
+        self.type_members: dict[str, tuple[int, ...]] = {
+            t: tuple(sorted(s)) for t, s in members.items()
+        }
+        self.type_sets: dict[str, frozenset[int]] = {
+            t: frozenset(s) for t, s in members.items()
+        }
+        # name tables
+        self.actions = {key(a.name): a for a in domain.actions}
+        self.tasks = {key(t.name): t for t in domain.tasks}
+        self.predicates = {key(p.name): p for p in domain.predicates}
+        # static predicates: never in an action effect
+        changed: set[str] = set()
+        for a in domain.actions:
+            for atom, _ in _effect_atoms(a.effect):
+                changed.add(key(atom.predicate))
+        self.fluent_preds = changed
+        self.init_facts: dict[str, set[tuple[int, ...]]] = {}
+        for f in problem.init:
+            if isinstance(f, ast.NumericAssign):
+                continue
+            row = tuple(self._object(t, "the initial state") for t in f.args)
+            self.init_facts.setdefault(key(f.predicate), set()).add(row)
+
+    # -- names ---------------------------------------------------------------------------
+
+    def _object(self, t: ast.Term, where: str) -> int:
+        if isinstance(t, ast.Var):
+            raise GroundError(f"variable {t.name} in {where}, where only objects are allowed")
+        idx = self.obj_index.get(key(t.name))
+        if idx is None:
+            raise GroundError(f"undeclared object or constant {t.name!r} in {where}")
+        return idx
+
+    def domain_of(self, tref: ast.TypeRef) -> tuple[int, ...]:
+        names = ast.type_names(tref)
+        if len(names) == 1:
+            return self.type_members.get(key(names[0]), ())
+        s: set[int] = set()
+        for n in names:
+            s.update(self.type_members.get(key(n), ()))
+        return tuple(sorted(s))
+
+    def compile_terms(
+        self, terms: Sequence[ast.Term], var_index: dict[str, int], where: str
+    ) -> tuple[CTerm, ...]:
+        out: list[CTerm] = []
+        for t in terms:
+            if isinstance(t, ast.Var):
+                i = var_index.get(key(t.name))
+                if i is None:
+                    raise GroundError(f"undeclared variable {t.name} in {where}")
+                out.append(("v", i))
+            else:
+                out.append(("c", self._object(t, where)))
+        return tuple(out)
+
+    # -- joins ---------------------------------------------------------------------------
+
+    def join(
+        self,
+        domains: Sequence[tuple[int, ...]],
+        literals: Sequence[_Literal],
+        relations: dict[str, _Relation],
+        bound: Sequence[int] | None = None,
+    ) -> Iterator[tuple[int, ...]]:
+        """All bindings of the variables (``domains[i]`` the objects variable ``i`` may take)
+        under which every literal's tuple is in its relation.  ``bound`` pre-binds variables
+        (-1 = free)."""
+        n = len(domains)
+        binding = list(bound) if bound is not None else [-1] * n
+        dom_sets = [frozenset(d) for d in domains]
+        for i, v in enumerate(binding):
+            if v >= 0 and v not in dom_sets[i]:
+                return
+        # greedy static join order: most bound positions, then smallest relation
+        order: list[tuple[_Literal, tuple[int, ...], tuple[CTerm, ...]]] = []
+        is_bound = [v >= 0 for v in binding]
+        remaining = list(literals)
+        while remaining:
+            best = min(
+                remaining,
+                key=lambda lit: (
+                    -sum(1 for t in lit.terms if t[0] == "c" or is_bound[t[1]]),
+                    len(relations[lit.rel]) if lit.rel in relations else 0,
+                ),
+            )
+            remaining.remove(best)
+            positions = tuple(
+                i for i, t in enumerate(best.terms) if t[0] == "c" or is_bound[t[1]]
+            )
+            order.append((best, positions, best.terms))
+            for t in best.terms:
+                if t[0] == "v":
+                    is_bound[t[1]] = True
+        free = [i for i in range(n) if not is_bound[i]]
+        empty = _Relation()
+        clock = self.clock
+
+        def rec(depth: int) -> Iterator[tuple[int, ...]]:
+            if depth == len(order):
+                if not free:
+                    yield tuple(binding)
+                    return
+                for combo in itertools.product(*(domains[i] for i in free)):
+                    clock.tick()
+                    for i, v in zip(free, combo):
+                        binding[i] = v
+                    yield tuple(binding)
+                for i in free:
+                    binding[i] = -1
+                return
+            lit, positions, terms = order[depth]
+            rel = relations.get(lit.rel, empty)
+            values = tuple(
+                terms[i][1] if terms[i][0] == "c" else binding[terms[i][1]] for i in positions
+            )
+            for row in rel.lookup(positions, values):
+                clock.tick()
+                newly: list[int] = []
+                ok = True
+                for j, t in enumerate(terms):
+                    if t[0] == "c":
+                        continue
+                    vi = t[1]
+                    cur = binding[vi]
+                    if cur < 0:
+                        if row[j] not in dom_sets[vi]:
+                            ok = False
+                            break
+                        binding[vi] = row[j]
+                        newly.append(vi)
+                    elif cur != row[j]:
+                        ok = False
+                        break
+                if ok:
+                    yield from rec(depth + 1)
+                for vi in newly:
+                    binding[vi] = -1
+
+        yield from rec(0)
+
+
+def _effect_atoms(e: ast.Formula | None, positive: bool = True) -> Iterator[tuple[ast.Atom, bool]]:
+    """Every atom an effect adds (True) or deletes (False), ignoring conditions."""
+    if e is None:
+        return
+    if isinstance(e, ast.Atom):
+        yield e, positive
+    elif isinstance(e, ast.Not):
+        yield from _effect_atoms(e.arg, not positive)
+    elif isinstance(e, ast.And):
+        for a in e.args:
+            yield from _effect_atoms(a, positive)
+    elif isinstance(e, ast.Forall):
+        yield from _effect_atoms(e.body, positive)
+    elif isinstance(e, ast.When):
+        yield from _effect_atoms(e.effect, positive)
+
+
+def _positive_atoms(f: ast.Formula | None) -> list[ast.Atom]:
+    """Positive atoms that every satisfying assignment needs (top-level conjuncts only)."""
+    out: list[ast.Atom] = []
+    for c in ast.conjuncts(f):
+        if isinstance(c, ast.Atom):
+            out.append(c)
+    return out
+
+
+def _gf_not(f: GF) -> GF:
+    if f is True:
+        return False
+    if f is False:
+        return True
+    assert isinstance(f, tuple)
+    if f[0] == "lit":
+        return ("lit", f[1], not f[2])  # type: ignore[return-value,arg-type]
+    parts = f[1]
+    assert isinstance(parts, tuple)
+    return ("or" if f[0] == "and" else "and", tuple(_gf_not(p) for p in parts))
+
+
+def _gf_and(parts: Sequence[GF]) -> GF:
+    out: list[GF] = []
+    for p in parts:
+        if p is False:
+            return False
+        if p is True:
+            continue
+        assert isinstance(p, tuple)
+        if p[0] == "and":
+            out.extend(p[1])  # type: ignore[arg-type]
+        else:
+            out.append(p)
+    if not out:
+        return True
+    if len(out) == 1:
+        return out[0]
+    return ("and", tuple(out))
+
+
+def _gf_or(parts: Sequence[GF]) -> GF:
+    out: list[GF] = []
+    for p in parts:
+        if p is True:
+            return True
+        if p is False:
+            continue
+        assert isinstance(p, tuple)
+        if p[0] == "or":
+            out.extend(p[1])  # type: ignore[arg-type]
+        else:
+            out.append(p)
+    if not out:
+        return False
+    if len(out) == 1:
+        return out[0]
+    return ("or", tuple(out))
+
+
+def _masks(f: GF) -> tuple[int, int, tuple[GF, ...]] | None:
+    """Split a ground formula into (pos, neg, extra); None when it is unsatisfiable."""
+    if f is False:
+        return None
+    if f is True:
+        return 0, 0, ()
+    assert isinstance(f, tuple)
+    parts: tuple[GF, ...] = f[1] if f[0] == "and" else (f,)  # type: ignore[assignment]
+    pos = neg = 0
+    extra: list[GF] = []
+    for p in parts:
+        assert isinstance(p, tuple)
+        if p[0] == "lit":
+            bit = p[1]
+            assert isinstance(bit, int)
+            if p[2]:
+                pos |= 1 << bit
+            else:
+                neg |= 1 << bit
+        else:
+            extra.append(p)
+    if pos & neg:
+        return None
+    return pos, neg, tuple(extra)
+
+
+class _Instantiator:
+    """Grounds formulas and effects once the reachable facts are known."""
+
+    def __init__(self, g: _Grounder, reachable: dict[str, _Relation]) -> None:
+        self.g = g
+        self.fact_bit: dict[tuple[str, tuple[int, ...]], int] = {}
+        self.fact_names: list[str] = []
+        for pred in sorted(reachable):
+            if pred not in g.fluent_preds:
+                continue
+            pname = g.predicates[pred].name if pred in g.predicates else pred
+            for row in sorted(reachable[pred].rows):
+                self.fact_bit[(pred, row)] = len(self.fact_names)
+                self.fact_names.append(
+                    f"({' '.join([pname, *(g.obj_names[i] for i in row)])})"
+                )
+        self.static = {p: rows for p, rows in g.init_facts.items() if p not in g.fluent_preds}
+
+    def term(self, t: ast.Term, env: dict[str, int], where: str) -> int:
+        if isinstance(t, ast.Var):
+            v = env.get(key(t.name))
+            if v is None:
+                raise GroundError(f"undeclared variable {t.name} in {where}")
+            return v
+        return self.g._object(t, where)
+
+    def formula(self, f: ast.Formula | None, env: dict[str, int], where: str) -> GF:
+        if f is None:
+            return True
+        if isinstance(f, ast.Atom):
+            pred = key(f.predicate)
+            row = tuple(self.term(t, env, where) for t in f.args)
+            if pred not in self.g.fluent_preds:
+                return row in self.static.get(pred, ())
+            bit = self.fact_bit.get((pred, row))
+            return False if bit is None else ("lit", bit, True)
+        if isinstance(f, ast.Equals):
+            return self.term(f.left, env, where) == self.term(f.right, env, where)
+        if isinstance(f, ast.Not):
+            return _gf_not(self.formula(f.arg, env, where))
+        if isinstance(f, ast.And):
+            out: list[GF] = []
+            for a in f.args:
+                x = self.formula(a, env, where)
+                if x is False:
+                    return False
+                out.append(x)
+            return _gf_and(out)
+        if isinstance(f, ast.Or):
+            return _gf_or([self.formula(a, env, where) for a in f.args])
+        if isinstance(f, ast.Imply):
+            return _gf_or(
+                [_gf_not(self.formula(f.antecedent, env, where)), self.formula(f.consequent, env, where)]
+            )
+        if isinstance(f, (ast.Exists, ast.Forall)):
+            parts = [self.formula(f.body, e, where) for e in self._expand(f.parameters, env)]
+            return _gf_or(parts) if isinstance(f, ast.Exists) else _gf_and(parts)
+        if isinstance(f, ast.Comparison):
+            raise GroundError(f"numeric conditions are not supported (in {where})")
+        raise GroundError(f"unsupported condition {type(f).__name__} in {where}")
+
+    def _expand(
+        self, params: Sequence[ast.Parameter], env: dict[str, int]
+    ) -> Iterator[dict[str, int]]:
+        doms = [self.g.domain_of(p.type) for p in params]
+        for combo in itertools.product(*doms):
+            e = dict(env)
+            for p, v in zip(params, combo):
+                e[key(p.name)] = v
+            yield e
+
+    def effect(
+        self,
+        e: ast.Formula | None,
+        env: dict[str, int],
+        where: str,
+        cond: GF,
+        out: list[tuple[GF, int, int]],
+    ) -> None:
+        """Collect (condition, add, delete) triples."""
+        if e is None:
+            return
+        if isinstance(e, ast.And):
+            for a in e.args:
+                self.effect(a, env, where, cond, out)
+        elif isinstance(e, ast.Atom) or (isinstance(e, ast.Not) and isinstance(e.arg, ast.Atom)):
+            atom = e if isinstance(e, ast.Atom) else e.arg
+            assert isinstance(atom, ast.Atom)
+            pred = key(atom.predicate)
+            row = tuple(self.term(t, env, where) for t in atom.args)
+            bit = self.fact_bit.get((pred, row))
+            if bit is None:
+                # adds of reachable actions are reachable; an unreachable delete is a no-op
+                if isinstance(e, ast.Atom):
+                    raise GroundError(f"internal: unreached add effect {atom!r} in {where}")
+                return
+            if isinstance(e, ast.Atom):
+                out.append((cond, 1 << bit, 0))
+            else:
+                out.append((cond, 0, 1 << bit))
+        elif isinstance(e, ast.Forall):
+            for env2 in self._expand(e.parameters, env):
+                self.effect(e.body, env2, where, cond, out)
+        elif isinstance(e, ast.When):
+            c = _gf_and([cond, self.formula(e.condition, env, where)])
+            if c is not False:
+                self.effect(e.effect, env, where, c, out)
+        elif isinstance(e, ast.Increase):
+            return  # action costs do not change the state
+        else:
+            raise GroundError(f"unsupported effect {type(e).__name__} in {where}")
+
+
+# --------------------------------------------------------------------------------------------
+# the pipeline
+
+
+@dataclass(slots=True)
+class _LiftedAction:
+    action: ast.Action
+    var_keys: list[str]
+    domains: list[tuple[int, ...]]
+    literals: list[_Literal]
+    adds: list[tuple[str, tuple[CTerm, ...], list[ast.Parameter]]]
+
+
+def _network_preds(
+    net: ast.TaskNetwork, where: str
+) -> tuple[list[int], tuple[frozenset[int], ...] | None]:
+    """The order to list a network's subtasks in, and their predecessor sets in that order
+    (``None`` when the network is totally ordered in that order)."""
+    subs = net.subtasks
+    n = len(subs)
+    if net.ordered or n <= 1:
+        return list(range(n)), None
+    ids: dict[str, int] = {}
+    for i, s in enumerate(subs):
+        if s.id is not None:
+            ids[key(s.id)] = i
+    closure: list[set[int]] = [set() for _ in range(n)]
+    for o in net.ordering:
+        b, a = ids.get(key(o.before)), ids.get(key(o.after))
+        if b is None or a is None:
+            missing = o.before if b is None else o.after
+            raise GroundError(f"ordering names an unknown subtask id {missing!r} in {where}")
+        closure[a].add(b)
+    changed = True
+    while changed:
+        changed = False
+        for i in range(n):
+            extra: set[int] = set()
+            for j in closure[i]:
+                extra |= closure[j]
+            if not extra <= closure[i]:
+                closure[i] |= extra
+                changed = True
+    if any(i in closure[i] for i in range(n)):
+        raise GroundError(f"the ordering of {where} is cyclic")
+    # a topological order, stable in source order
+    order = sorted(range(n), key=lambda i: (len(closure[i]), i))
+    if sorted(len(c) for c in closure) == list(range(n)):
+        return order, None  # a total order
+    pos = {old: new for new, old in enumerate(order)}
+    return order, tuple(frozenset(pos[j] for j in closure[i]) for i in order)
+
+
+def ground(
+    domain: ast.Domain,
+    problem: ast.Problem,
+    *,
+    deadline: float | None = None,
+    max_methods: int = 2_000_000,
+) -> GroundModel:
+    """Ground ``problem`` over ``domain`` with reachability pruning.
+
+    Raises :class:`GroundError` on input the planner cannot handle and :class:`GroundTimeout`
+    when ``deadline`` (a ``time.monotonic()`` value) passes.
+    """
+    t0 = time.monotonic()
+    if problem.htn is None:
+        raise GroundError("the problem has no :htn initial task network")
+    g = _Grounder(domain, problem, deadline if deadline is not None else float("inf"))
+
+    # ---- relaxed reachability of lifted actions
+    lifted: list[_LiftedAction] = []
+    for a in domain.actions:
+        where = f"action {a.name}"
+        var_keys = [key(p.name) for p in a.parameters]
+        vindex = {k: i for i, k in enumerate(var_keys)}
+        domains = [g.domain_of(p.type) for p in a.parameters]
+        lits = [
+            _Literal(key(at.predicate), g.compile_terms(at.args, vindex, where))
+            for at in _positive_atoms(a.precondition)
+        ]
+        adds: list[tuple[str, tuple[CTerm, ...], list[ast.Parameter]]] = []
+        for at, positive in _effect_atoms_with_forall(a.effect):
+            atom, fparams = at
+            if not positive:
+                continue
+            vi = dict(vindex)
+            for p in fparams:
+                vi[key(p.name)] = len(vi)
+            adds.append((key(atom.predicate), g.compile_terms(atom.args, vi, where), fparams))
+        lifted.append(_LiftedAction(a, var_keys, domains, lits, adds))
+
+    facts: dict[str, _Relation] = {}
+    for pred, rows in g.init_facts.items():
+        rel = facts.setdefault(pred, _Relation())
+        for row in sorted(rows):
+            rel.add(row)
+    bindings: list[set[tuple[int, ...]]] = [set() for _ in lifted]
+    changed_preds: set[str] | None = None  # None: first round, join everything
+    while True:
+        new_preds: set[str] = set()
+        for ai, la in enumerate(lifted):
+            if changed_preds is not None and not any(
+                lit.rel in changed_preds for lit in la.literals
+            ):
+                continue
+            found = bindings[ai]
+            for b in list(g.join(la.domains, la.literals, facts)):
+                if b in found:
+                    continue
+                found.add(b)
+                for pred, terms, fparams in la.adds:
+                    fdoms = [g.domain_of(p.type) for p in fparams]
+                    for extra in itertools.product(*fdoms):
+                        full = b + extra
+                        row = tuple(full[t[1]] if t[0] == "v" else t[1] for t in terms)
+                        if facts.setdefault(pred, _Relation()).add(row):
+                            new_preds.add(pred)
+        if not new_preds:
+            break
+        changed_preds = new_preds
+    t_reach = time.monotonic()
+
+    inst = _Instantiator(g, facts)
+
+    # ---- ground actions
+    actions: list[GroundAction] = []
+    action_index: dict[tuple[str, tuple[int, ...]], int] = {}
+    task_rel: dict[str, _Relation] = {}
+    for ai, la in enumerate(lifted):
+        a = la.action
+        where = f"action {a.name}"
+        rel = task_rel.setdefault(key(a.name), _Relation())
+        for b in sorted(bindings[ai]):
+            g.clock.tick()
+            env = dict(zip(la.var_keys, b))
+            pre = _masks(inst.formula(a.precondition, env, where))
+            if pre is None:
+                continue
+            effs: list[tuple[GF, int, int]] = []
+            inst.effect(a.effect, env, where, True, effs)
+            add = delete = 0
+            conds: list[tuple[int, int, tuple[GF, ...], int, int]] = []
+            for c, ad, de in effs:
+                if c is True:
+                    add |= ad
+                    delete |= de
+                else:
+                    m = _masks(c)
+                    if m is not None:
+                        conds.append((*m, ad, de))
+            action_index[(key(a.name), b)] = len(actions)
+            actions.append(
+                GroundAction(
+                    a.name, tuple(g.obj_names[i] for i in b), *pre, add, delete, tuple(conds)
+                )
+            )
+            rel.add(b)
+    t_actions = time.monotonic()
+
+    # ---- methods, bottom-up to a fixpoint over compound tasks
+    top_method = ast.Method(
+        name=TOP_NAME,
+        parameters=problem.htn.parameters,
+        task=TOP_NAME,
+        task_args=(),
+        network=problem.htn.network,
+    )
+    methods_src: list[ast.Method] = list(domain.methods)
+    for m in methods_src:
+        if key(m.task) not in g.tasks:
+            raise GroundError(f"method {m.name} decomposes the undeclared task {m.task!r}")
+    for st in (*problem.htn.network.subtasks, *(s for m in methods_src for s in m.subtasks)):
+        k = key(st.task)
+        if k not in g.tasks and k not in g.actions:
+            raise GroundError(f"subtask ({st.task} ...) names neither a task nor an action")
+
+    @dataclass(slots=True)
+    class _LM:
+        m: ast.Method
+        var_keys: list[str]
+        domains: list[tuple[int, ...]]
+        literals: list[_Literal]
+        head: tuple[CTerm, ...]
+        sub_terms: list[tuple[str, tuple[CTerm, ...]]]
+        preds: tuple[frozenset[int], ...] | None
+        compound: set[str]
+
+    lms: list[_LM] = []
+    all_methods = [*methods_src, top_method]
+    total_order = True
+    for m in all_methods:
+        where = "the initial task network" if m is top_method else f"method {m.name}"
+        var_keys = [key(p.name) for p in m.parameters]
+        vindex = {k: i for i, k in enumerate(var_keys)}
+        domains = [g.domain_of(p.type) for p in m.parameters]
+        head: tuple[CTerm, ...] = ()
+        if m is not top_method:
+            t = g.tasks[key(m.task)]
+            if len(m.task_args) != len(t.parameters):
+                raise GroundError(
+                    f"method {m.name}: task {t.name} takes {len(t.parameters)} arguments, "
+                    f"got {len(m.task_args)}"
+                )
+            # a head variable must also admit the task parameter's type
+            head = g.compile_terms(m.task_args, vindex, where)
+            for ct, tp in zip(head, t.parameters):
+                if ct[0] == "v":
+                    allowed = set(g.domain_of(tp.type))
+                    domains[ct[1]] = tuple(o for o in domains[ct[1]] if o in allowed)
+        lits: list[_Literal] = []
+        sub_terms: list[tuple[str, tuple[CTerm, ...]]] = []
+        compound: set[str] = set()
+        for st in m.network.subtasks:
+            k = key(st.task)
+            decl = g.tasks.get(k) or g.actions.get(k)
+            assert decl is not None
+            if len(st.args) != len(decl.parameters):
+                raise GroundError(
+                    f"{where}: subtask {st.task} takes {len(decl.parameters)} arguments, "
+                    f"got {len(st.args)}"
+                )
+            terms = g.compile_terms(st.args, vindex, where)
+            sub_terms.append((k, terms))
+            lits.append(_Literal(k, terms))
+            if k in g.tasks:
+                compound.add(k)
+        for at in _positive_atoms(m.precondition):
+            lits.append(_Literal(key(at.predicate), g.compile_terms(at.args, vindex, where)))
+        order, preds = _network_preds(m.network, where)
+        sub_terms = [sub_terms[i] for i in order]
+        total_order = total_order and preds is None
+        lms.append(_LM(m, var_keys, domains, lits, head, sub_terms, preds, compound))
+
+    rels: dict[str, _Relation] = dict(facts)
+    rels.update(task_rel)
+    for k in g.tasks:
+        rels[key(k)] = _Relation()
+    # ground tasks by (key, args) -> index into tasks; tasks[0] is the top
+    tasks: list[GroundTask] = [GroundTask(TOP_NAME, ())]
+    task_index: dict[tuple[str, tuple[int, ...]], int] = {(TOP_NAME, ()): 0}
+    raw_methods: list[tuple[int, tuple[int, ...]]] = []  # (lifted method, binding)
+    seen_bindings: list[set[tuple[int, ...]]] = [set() for _ in lms]
+    changed_tasks: set[str] | None = None
+    domain_lms = lms[:-1]
+    while True:
+        new_tasks: set[str] = set()
+        for li, lm in enumerate(domain_lms):
+            if changed_tasks is not None and not (lm.compound & changed_tasks):
+                continue
+            seen = seen_bindings[li]
+            where = f"method {lm.m.name}"
+            for b in list(g.join(lm.domains, lm.literals, rels)):
+                if b in seen:
+                    continue
+                env = dict(zip(lm.var_keys, b))
+                if inst.formula(lm.m.precondition, env, where) is False:
+                    seen.add(b)
+                    continue
+                if _constraints_fail(inst, lm.m, env, where):
+                    seen.add(b)
+                    continue
+                seen.add(b)
+                raw_methods.append((li, b))
+                if len(raw_methods) > max_methods:
+                    raise GroundError(
+                        f"grounding produced more than {max_methods} methods; the domain is too "
+                        "large to ground"
+                    )
+                tk = key(lm.m.task)
+                hrow = tuple(b[t[1]] if t[0] == "v" else t[1] for t in lm.head)
+                if rels[tk].add(hrow):
+                    new_tasks.add(tk)
+        if not new_tasks:
+            break
+        changed_tasks = new_tasks
+    # the initial network (method of the top task)
+    top_li = len(lms) - 1
+    top_lm = lms[top_li]
+    for b in g.join(top_lm.domains, top_lm.literals, rels):
+        env = dict(zip(top_lm.var_keys, b))
+        if _constraints_fail(inst, top_lm.m, env, "the initial task network"):
+            continue
+        raw_methods.append((top_li, b))
+    t_methods = time.monotonic()
+
+    # ---- build ground methods with ids
+    n_act_base = len(actions)
+    hidden_actions: list[GroundAction] = []
+
+    def task_id(k: str, row: tuple[int, ...]) -> int:
+        """Compound task ids are provisional here: offset later by the final action count."""
+        idx = task_index.get((k, row))
+        if idx is None:
+            idx = len(tasks)
+            task_index[(k, row)] = idx
+            decl = g.tasks[k]
+            tasks.append(GroundTask(decl.name, tuple(g.obj_names[i] for i in row)))
+        return idx
+
+    # provisional encoding: primitive -> ("a", index), compound -> ("t", index)
+    prov: list[tuple[str, int, int, list[tuple[str, int]], tuple[frozenset[int], ...] | None, tuple[str, ...]]] = []
+    for li, b in raw_methods:
+        lm = lms[li]
+        where = "the initial task network" if li == top_li else f"method {lm.m.name}"
+        env = dict(zip(lm.var_keys, b))
+        subs: list[tuple[str, int]] = []
+        pre = _masks(inst.formula(lm.m.precondition, env, where)) if lm.m.precondition else (0, 0, ())
+        if pre is None:
+            continue
+        has_pre = lm.m.precondition is not None and pre != (0, 0, ())
+        if has_pre:
+            hidden_actions.append(
+                GroundAction(
+                    PREC_PREFIX + lm.m.name,
+                    tuple(g.obj_names[i] for i in b),
+                    *pre,
+                    0,
+                    0,
+                    (),
+                    True,
+                )
+            )
+            subs.append(("h", len(hidden_actions) - 1))
+        for k, terms in lm.sub_terms:
+            row = tuple(b[t[1]] if t[0] == "v" else t[1] for t in terms)
+            if k in g.actions:
+                ai2 = action_index.get((k, row))
+                if ai2 is None:
+                    raise GroundError(f"internal: unknown ground action {k}{row}")
+                subs.append(("a", ai2))
+            else:
+                subs.append(("t", task_id(k, row)))
+        if li == top_li:
+            tid = 0
+        else:
+            hrow = tuple(b[t[1]] if t[0] == "v" else t[1] for t in lm.head)
+            tid = task_id(key(lm.m.task), hrow)
+        preds = lm.preds
+        if has_pre and preds is not None:
+            # the precondition action comes before every other subtask
+            preds = (frozenset(), *(frozenset({0} | {j + 1 for j in p}) for p in preds))
+        prov.append(
+            (lm.m.name, tid, len(prov), subs, preds, tuple(g.obj_names[i] for i in b))
+        )
+
+    all_actions = actions + hidden_actions
+    na = len(all_actions)
+
+    def enc(s: tuple[str, int]) -> int:
+        if s[0] == "a":
+            return s[1]
+        if s[0] == "h":
+            return n_act_base + s[1]
+        return na + s[1]
+
+    methods: list[GroundMethod] = []
+    for name, tid, _, subs, preds, margs in prov:
+        methods.append(GroundMethod(name, na + tid, tuple(enc(s) for s in subs), preds, margs))
+
+    model = GroundModel(
+        actions=all_actions,
+        tasks=tasks,
+        methods=methods,
+        facts=inst.fact_names,
+        init=0,
+        goal_pos=0,
+        goal_neg=0,
+        goal_extra=(),
+        total_order=total_order,
+    )
+    init = 0
+    for pred, rows in g.init_facts.items():
+        for row in rows:
+            bit = inst.fact_bit.get((pred, row))
+            if bit is not None:
+                init |= 1 << bit
+    model.init = init
+    goal = _masks(inst.formula(problem.goal, {}, "the goal")) if problem.goal is not None else (0, 0, ())
+    if goal is None:
+        model.goal_possible = False
+    else:
+        model.goal_pos, model.goal_neg, model.goal_extra = goal
+    model = _prune(model)
+    t_end = time.monotonic()
+    model.stats.update(
+        {
+            "time_reachability": t_reach - t0,
+            "time_actions": t_actions - t_reach,
+            "time_methods": t_methods - t_actions,
+            "time_prune": t_end - t_methods,
+            "lifted_action_bindings": sum(len(b) for b in bindings),
+            "raw_methods": len(raw_methods),
+        }
+    )
+    return model
+
+
+def _effect_atoms_with_forall(
+    e: ast.Formula | None,
+    positive: bool = True,
+    params: tuple[ast.Parameter, ...] = (),
+) -> Iterator[tuple[tuple[ast.Atom, list[ast.Parameter]], bool]]:
+    if e is None:
+        return
+    if isinstance(e, ast.Atom):
+        yield (e, list(params)), positive
+    elif isinstance(e, ast.Not):
+        yield from _effect_atoms_with_forall(e.arg, not positive, params)
+    elif isinstance(e, ast.And):
+        for a in e.args:
+            yield from _effect_atoms_with_forall(a, positive, params)
+    elif isinstance(e, ast.Forall):
+        yield from _effect_atoms_with_forall(e.body, positive, params + e.parameters)
+    elif isinstance(e, ast.When):
+        yield from _effect_atoms_with_forall(e.effect, positive, params)
+
+
+def _constraints_fail(
+    inst: _Instantiator, m: ast.Method, env: dict[str, int], where: str
+) -> bool:
+    """Method ``:constraints``: (in)equalities and ``sortof``-style type constraints."""
+    c = m.network.constraints
+    if c is None:
+        return False
+    for part in ast.conjuncts(c):
+        neg = False
+        f = part
+        if isinstance(f, ast.Not):
+            neg, f = True, f.arg
+        if isinstance(f, ast.Equals):
+            same = inst.term(f.left, env, where) == inst.term(f.right, env, where)
+            if same == neg:
+                return True
+        elif isinstance(f, ast.Atom) and key(f.predicate) in ("sortof", "type-of", "typeof"):
+            # (sortof ?x - T) reads as an atom over ?x and T
+            if len(f.args) == 2 and isinstance(f.args[1], ast.Const):
+                typ = key(f.args[1].name)
+                v = inst.term(f.args[0], env, where)
+                inside = v in inst.g.type_sets.get(typ, frozenset())
+                if inside == neg:
+                    return True
+        else:
+            if inst.formula(part, env, where) is False:
+                return True
+    return False
+
+
+def _prune(model: GroundModel) -> GroundModel:
+    """Iterate top-down reachability, relaxed action reachability and bottom-up removal of
+    unrefinable tasks to a fixpoint, then renumber everything densely."""
+    na = len(model.actions)
+    nt = len(model.tasks)
+    alive_m = [True] * len(model.methods)
+    methods_of: list[list[int]] = [[] for _ in range(nt)]
+    for mi, m in enumerate(model.methods):
+        methods_of[m.task - na].append(mi)
+    alive_a = [True] * na
+    alive_t = [True] * nt
+    while True:
+        changed = False
+        # bottom-up: a compound task needs a live method; a method needs live subtasks
+        progress = True
+        while progress:
+            progress = False
+            for ti in range(nt):
+                if alive_t[ti] and not any(alive_m[mi] for mi in methods_of[ti]):
+                    alive_t[ti] = False
+                    progress = changed = True
+            for mi, m in enumerate(model.methods):
+                if alive_m[mi] and not all(
+                    alive_a[s] if s < na else alive_t[s - na] for s in m.subtasks
+                ):
+                    alive_m[mi] = False
+                    progress = changed = True
+        # top-down from the top task
+        reach_t = [False] * nt
+        reach_a = [False] * na
+        reach_m = [False] * len(model.methods)
+        if alive_t[0]:
+            reach_t[0] = True
+            todo = [0]
+            while todo:
+                ti = todo.pop()
+                for mi in methods_of[ti]:
+                    if not alive_m[mi] or reach_m[mi]:
+                        continue
+                    reach_m[mi] = True
+                    for s in model.methods[mi].subtasks:
+                        if s < na:
+                            reach_a[s] = True
+                        elif not reach_t[s - na]:
+                            reach_t[s - na] = True
+                            todo.append(s - na)
+        for i in range(na):
+            if alive_a[i] and not reach_a[i]:
+                alive_a[i] = False
+                changed = True
+        for i in range(nt):
+            if alive_t[i] and not reach_t[i]:
+                alive_t[i] = False
+                changed = True
+        for i in range(len(alive_m)):
+            if alive_m[i] and not reach_m[i]:
+                alive_m[i] = False
+                changed = True
+        # relaxed reachability of the live actions from the initial state
+        reached = model.init
+        fired = [False] * na
+        live = [i for i in range(na) if alive_a[i]]
+        grow = True
+        while grow:
+            grow = False
+            for i in live:
+                if fired[i]:
+                    continue
+                a = model.actions[i]
+                if reached & a.pre_pos == a.pre_pos:
+                    fired[i] = True
+                    add = a.add
+                    for c in a.cond:
+                        add |= c[3]
+                    if add & ~reached:
+                        reached |= add
+                        grow = True
+        for i in live:
+            if not fired[i]:
+                alive_a[i] = False
+                changed = True
+        if not changed:
+            break
+    # renumber
+    amap: dict[int, int] = {}
+    actions: list[GroundAction] = []
+    for i in range(na):
+        if alive_a[i]:
+            amap[i] = len(actions)
+            actions.append(model.actions[i])
+    tmap: dict[int, int] = {}
+    tasks: list[GroundTask] = []
+    # the top task keeps index 0 even when it is dead (the problem is then unsolvable)
+    for i in range(nt):
+        if alive_t[i] or i == 0:
+            tmap[i] = len(tasks)
+            t = model.tasks[i]
+            tasks.append(GroundTask(t.name, t.args))
+    new_na = len(actions)
+
+    def remap(s: int) -> int:
+        return amap[s] if s < na else new_na + tmap[s - na]
+
+    methods: list[GroundMethod] = []
+    for mi, m in enumerate(model.methods):
+        if not alive_m[mi]:
+            continue
+        nm = GroundMethod(m.name, remap(m.task), tuple(remap(s) for s in m.subtasks), m.preds, m.args)
+        tasks[nm.task - new_na].methods.append(len(methods))
+        methods.append(nm)
+    model.actions = actions
+    model.tasks = tasks
+    model.methods = methods
+    return model

@@ -1,0 +1,189 @@
+"""The embedded HTN planner: reachability-pruned grounding, then progression search.
+
+>>> import hddl
+>>> d = hddl.parse_domain('''(define (domain d) (:predicates (p))
+...   (:task t) (:method m :parameters () :task (t) :ordered-subtasks (a))
+...   (:action a :parameters () :precondition (not (p)) :effect (p)))''')
+>>> p = hddl.parse_problem('(define (problem q) (:domain d) (:htn :subtasks (t)) (:init) (:goal (p)))')
+>>> r = hddl.plan(d, p, timeout=10)
+>>> r.status.value, r.plan.actions
+('solved', [('a', ())])
+
+See ``docs/planner.md`` for the design.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..ast import Decomposition, Domain, Plan, PlanStep, Problem
+from ..ground import PREC_PREFIX, GroundError, GroundModel, GroundTimeout, ground
+from .result import PlanResult, PlanStats, PlanStatus
+from .search import Limits, Op, Outcome, search as _search
+
+__all__ = ["PlanResult", "PlanStats", "PlanStatus", "build_plan", "plan"]
+
+SEARCHES = ("auto", "dfs", "gbfs")
+
+
+def _load(obj: Domain | Problem | str | Path, kind: str) -> Domain | Problem:
+    if isinstance(obj, (Domain, Problem)):
+        return obj
+    from .. import parsing
+
+    if isinstance(obj, Path):
+        text = obj.read_text(encoding="utf-8")
+        name = str(obj)
+    else:
+        text, name = obj, f"<{kind}>"
+    parser = parsing.parse_domain if kind == "domain" else parsing.parse_problem
+    try:
+        return parser(text, path=name)  # type: ignore[call-arg,no-any-return]
+    except TypeError:
+        return parser(text)  # type: ignore[no-any-return]
+
+
+def plan(
+    domain: Domain | str | Path,
+    problem: Problem | str | Path,
+    *,
+    timeout: float = 60,
+    memory_mb: float | None = None,
+    search: str = "auto",
+) -> PlanResult:
+    """Solve ``problem`` over ``domain`` within ``timeout`` seconds (grounding included).
+
+    ``search``: ``"auto"`` (depth-first, falling back to greedy best-first), ``"dfs"`` or
+    ``"gbfs"``.  ``memory_mb`` bounds the peak resident memory of the process.  Never raises for
+    bad input: the status is ERROR with a message.
+
+    >>> import hddl
+    >>> d = hddl.parse_domain('(define (domain d) (:task t) (:method m :parameters () :task (t) :subtasks ()))')
+    >>> p = hddl.parse_problem('(define (problem q) (:domain d) (:htn :subtasks (t)))')
+    >>> hddl.plan(d, p).status.value
+    'solved'
+    """
+    t0 = time.monotonic()
+    stats = PlanStats(search=search)
+    if search not in SEARCHES:
+        return PlanResult(
+            PlanStatus.ERROR, message=f"unknown search {search!r} (one of {', '.join(SEARCHES)})"
+        )
+    deadline = t0 + max(0.0, float(timeout))
+    try:
+        d = _load(domain, "domain")
+        p = _load(problem, "problem")
+    except Exception as exc:  # a parse error of text input
+        return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
+    assert isinstance(d, Domain) and isinstance(p, Problem)
+    try:
+        model = ground(d, p, deadline=deadline)
+    except GroundTimeout:
+        stats.time_ground = stats.time_total = time.monotonic() - t0
+        return PlanResult(PlanStatus.TIMEOUT, message="timeout while grounding", stats=stats)
+    except GroundError as exc:
+        stats.time_ground = stats.time_total = time.monotonic() - t0
+        return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
+    except MemoryError:
+        stats.time_ground = stats.time_total = time.monotonic() - t0
+        return PlanResult(PlanStatus.MEMOUT, message="out of memory while grounding", stats=stats)
+    t1 = time.monotonic()
+    stats.time_ground = t1 - t0
+    stats.facts = len(model.facts)
+    stats.ground_actions = sum(1 for a in model.actions if not a.hidden)
+    stats.ground_tasks = len(model.tasks) - 1
+    stats.ground_methods = sum(1 for m in model.methods if m.task != model.top)
+    stats.extra.update({k: v for k, v in model.stats.items()})
+    stats.extra["total_order"] = model.total_order
+    limits = Limits(deadline, memory_mb)
+    try:
+        res = _search(model, limits, search)
+    except MemoryError:
+        res = None
+    t2 = time.monotonic()
+    stats.nodes_expanded = limits.expanded
+    stats.nodes_generated = limits.generated
+    stats.time_search = t2 - t1
+    stats.time_total = t2 - t0
+    if res is None:
+        return PlanResult(PlanStatus.MEMOUT, message="out of memory during search", stats=stats)
+    stats.search = res.search or search
+    if res.outcome == Outcome.SOLVED:
+        built = build_plan(model, res.ops, res.total_order)
+        stats.extra["plan_length"] = len(built.steps)
+        return PlanResult(PlanStatus.SOLVED, built, stats=stats)
+    status = {
+        Outcome.UNSOLVABLE: PlanStatus.UNSOLVABLE,
+        Outcome.TIMEOUT: PlanStatus.TIMEOUT,
+        Outcome.MEMOUT: PlanStatus.MEMOUT,
+    }.get(res.outcome, PlanStatus.TIMEOUT)
+    message = {
+        PlanStatus.UNSOLVABLE: "no plan exists (the search space was exhausted)",
+        PlanStatus.TIMEOUT: f"no plan found within {timeout:g} s",
+        PlanStatus.MEMOUT: f"memory limit of {memory_mb} MiB exceeded",
+    }[status]
+    return PlanResult(status, message=message, stats=stats)
+
+
+def build_plan(model: GroundModel, ops: list[Op], total_order: bool) -> Plan:
+    """Turn a search path into an IPC 2020 plan: steps numbered 0.. in execution order, then
+    the compound tasks in decomposition order; method-precondition actions are left out."""
+    na = len(model.actions)
+    task_of: dict[int, int] = {0: model.top}
+    steps: list[tuple[int, int]] = []  # (occ, action)
+    decs: list[tuple[int, int, tuple[int, ...]]] = []  # (occ, method, children)
+    counter = 1
+    if total_order:
+        front: list[int] = [0]
+        for op in ops:
+            occ = front.pop(0)
+            if op[0] == "a":
+                steps.append((occ, task_of[occ]))
+            else:
+                mi = op[1]
+                m = model.methods[mi]
+                kids = tuple(range(counter, counter + len(m.subtasks)))
+                counter += len(kids)
+                for k, s in zip(kids, m.subtasks):
+                    task_of[k] = s
+                decs.append((occ, mi, kids))
+                front[0:0] = kids
+    else:
+        for op in ops:
+            if op[0] == "a":
+                assert len(op) == 3
+                steps.append((op[1], op[2]))
+                task_of[op[1]] = op[2]
+            else:
+                assert len(op) == 4
+                _, occ, mi, kids = op
+                m = model.methods[mi]
+                for k, s in zip(kids, m.subtasks):
+                    task_of[k] = s
+                decs.append((occ, mi, kids))
+    ids: dict[int, int] = {}
+    out_steps: list[PlanStep] = []
+    for occ, a in steps:
+        act = model.actions[a]
+        if act.hidden:
+            continue
+        ids[occ] = len(ids)
+        out_steps.append(PlanStep(ids[occ], act.name, act.args))
+    for occ, _, _ in decs:
+        if occ != 0:
+            ids[occ] = len(ids)
+    roots: tuple[int, ...] = ()
+    out_decs: list[Decomposition] = []
+    for occ, mi, kids in decs:
+        visible = tuple(ids[k] for k in kids if k in ids)
+        if occ == 0:
+            roots = visible
+            continue
+        t = model.tasks[task_of[occ] - na]
+        out_decs.append(Decomposition(ids[occ], t.name, t.args, model.methods[mi].name, visible))
+    return Plan(tuple(out_steps), roots, tuple(out_decs))
+
+
+# re-exported for the hidden-action convention in tools that read ground models
+_ = PREC_PREFIX
