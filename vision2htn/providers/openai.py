@@ -1,0 +1,129 @@
+"""OpenAI Chat Completions (``openai:MODEL``), also the base of OpenAI-compatible servers.
+
+Images go as ``image_url`` content parts holding a ``data:image/jpeg;base64,...`` URL; the
+output limit is ``max_completion_tokens``; a reply cut off by it has ``finish_reason: "length"``.
+``insufficient_quota`` (HTTP 429) is a billing problem and is never retried.
+
+>>> from vision2htn.providers.base import ModelRequest, TextPart
+>>> r = PROVIDER.build_request(ModelRequest("sys", (TextPart("hi"),)), model="gpt-4o",
+...                            base_url="https://api.openai.com/v1")
+>>> r.url, r.json["messages"][0]["role"]
+('https://api.openai.com/v1/chat/completions', 'system')
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+from .base import (
+    ErrorKind,
+    HttpRequest,
+    ImagePart,
+    ModelRequest,
+    Provider,
+    ProviderError,
+    ProviderReply,
+    TextPart,
+    Usage,
+    as_int,
+    error_object,
+    load_json,
+)
+
+__all__ = ["PROVIDER", "OpenAIChat"]
+
+#: OpenAI error codes that mean money or quota ran out: waiting does not help
+QUOTA_CODES = frozenset(
+    {"insufficient_quota", "billing_hard_limit_reached", "billing_not_active", "credit_balance_exhausted"}
+)
+
+
+class OpenAIChat(Provider):
+    name: ClassVar[str] = "openai"
+    env_key: ClassVar[str | None] = "OPENAI_API_KEY"
+    env_base_url: ClassVar[str | None] = "OPENAI_BASE_URL"
+    default_base_url: ClassVar[str] = "https://api.openai.com/v1"
+    #: the name of the output-token limit field (older servers only know ``max_tokens``)
+    max_tokens_field: ClassVar[str] = "max_completion_tokens"
+    image_detail: ClassVar[str | None] = "auto"
+
+    def build_request(self, request: ModelRequest, *, model: str, base_url: str) -> HttpRequest:
+        content: list[dict[str, Any]] = []
+        for p in request.parts:
+            if isinstance(p, TextPart):
+                content.append({"type": "text", "text": p.text})
+            elif isinstance(p, ImagePart):
+                image: dict[str, Any] = {"url": p.data_url()}
+                if self.image_detail:
+                    image["detail"] = self.image_detail
+                content.append({"type": "image_url", "image_url": image})
+        messages: list[dict[str, Any]] = []
+        if request.system:
+            messages.append({"role": "system", "content": request.system})
+        messages.append({"role": "user", "content": content})
+        body: dict[str, Any] = {
+            "model": model,
+            "messages": messages,
+            self.max_tokens_field: request.max_output_tokens,
+        }
+        if request.temperature is not None:
+            body["temperature"] = request.temperature
+        if request.seed is not None:
+            body["seed"] = request.seed
+        return HttpRequest(
+            "POST",
+            base_url.rstrip("/") + "/chat/completions",
+            body,
+            {"content-type": "application/json"},
+        )
+
+    def auth_headers(self, key: str | None) -> dict[str, str]:
+        return {"authorization": f"Bearer {key}"} if key else {}
+
+    def parse_response(self, body: bytes) -> ProviderReply:
+        data = load_json(body)
+        try:
+            choice = data["choices"][0]
+            message = choice["message"]
+        except (KeyError, IndexError, TypeError) as exc:
+            raise ProviderError(
+                ErrorKind.MALFORMED, f"no choices[0].message in the reply: {str(data)[:200]}",
+                provider=self.name,
+            ) from exc
+        content = message.get("content")
+        if isinstance(content, list):  # some compatible servers return content parts
+            text = "".join(str(c.get("text", "")) for c in content if isinstance(c, dict))
+        else:
+            text = content if isinstance(content, str) else ""
+        if not text and isinstance(message.get("refusal"), str):
+            text = message["refusal"]
+        finish = choice.get("finish_reason")
+        u = data.get("usage") or {}
+        details = u.get("completion_tokens_details") or {}
+        prompt_details = u.get("prompt_tokens_details") or {}
+        usage = Usage(
+            input_tokens=as_int(u.get("prompt_tokens")),
+            output_tokens=as_int(u.get("completion_tokens")),
+            reasoning_tokens=as_int(details.get("reasoning_tokens")),
+            cached_input_tokens=as_int(prompt_details.get("cached_tokens")),
+        )
+        return ProviderReply(
+            text=text,
+            finish_reason=finish if isinstance(finish, str) else None,
+            truncated=finish == "length",
+            usage=usage,
+            model=data.get("model") if isinstance(data.get("model"), str) else None,
+            response_id=data.get("id") if isinstance(data.get("id"), str) else None,
+        )
+
+    def parse_error(self, status: int, headers: Mapping[str, str], body: bytes) -> ProviderError:
+        err = super().parse_error(status, headers, body)
+        obj = error_object(body)
+        codes = {str(obj.get("code") or ""), str(obj.get("type") or "")}
+        if codes & QUOTA_CODES:
+            err.kind = ErrorKind.QUOTA
+        return err
+
+
+PROVIDER = OpenAIChat()
