@@ -25,7 +25,6 @@ from __future__ import annotations
 import os
 from collections.abc import Generator, Iterator
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from .. import codes
 from ..ast import (
@@ -54,8 +53,8 @@ from ..ast import (
     When,
     key,
 )
-from ..diagnostics import Diagnostic, ParseError, Related, Report
-from ..source import Source, Span
+from ..diagnostics import Diagnostic, Related, Report
+from ..source import Span
 from .world import State, Unbound, World
 
 __all__ = ["verify"]
@@ -113,35 +112,20 @@ class _Applied:
 
 
 def _load_plan(plan: Plan | str | os.PathLike[str]) -> tuple[Plan | None, Report]:
-    """The plan AST from an AST, a path or plan text; parse problems in the report."""
+    """The plan AST from an AST, a path or plan text; reading problems in the report."""
     if isinstance(plan, Plan):
         return plan, Report([])
-    path: str | None = None
-    if isinstance(plan, os.PathLike) or ("\n" not in plan and len(plan) < 4096 and _is_file(plan)):
-        path = os.fspath(plan)
-        try:
-            text = Path(path).read_text(encoding="utf-8", errors="replace")
-        except OSError as e:
-            return None, Report([codes.make("H900", f"cannot read the plan file {path}: {e.strerror}")])
-    else:
-        text = str(plan)
-    from ..parsing import parse_plan
+    from ..parsing import load_plan
 
-    source = Source(text, path)
-    sources = {path or "<string>": source}
     try:
-        parsed = parse_plan(text, path) if path is not None else parse_plan(text)
-    except ParseError as e:
-        diags = list(e.diagnostics) or [codes.make("H900", "the plan could not be read")]
-        return None, Report(diags, {**sources, **e.report.sources})
-    return parsed, Report([], sources)
-
-
-def _is_file(text: str) -> bool:
-    try:
-        return Path(text).is_file()
-    except (OSError, ValueError):
-        return False
+        parsed, report = load_plan(plan)
+    except OSError as e:
+        return None, Report([codes.make("H900", f"cannot read the plan file {os.fspath(plan)}: {e.strerror}")])
+    if parsed is None or not report.ok:
+        if not report.errors:
+            report.extend([codes.make("H900", "the plan could not be read")])
+        return None, report
+    return parsed, report
 
 
 def _formula_vars(f: Formula | None, out: set[str]) -> set[str]:
@@ -208,7 +192,8 @@ class _Checker:
         self.problem = problem
         self.plan = plan
         self.world = World(domain, problem)
-        self.diags: list[Diagnostic] = []
+        #: warnings of the plan reader come first
+        self.diags: list[Diagnostic] = list(sources.diagnostics)
         self.sources = sources.sources
         self.nodes: dict[int, _Node] = {}
         self.states: list[State] = []
@@ -920,7 +905,7 @@ def verify(domain: Domain, problem: Problem, plan: Plan | str | os.PathLike[str]
     ...   (:htn :subtasks (t)) (:init) (:goal (p)))''')
     >>> verify(d, pr, "==>\\n0 a\\nroot 1\\n1 t -> m 0\\n<==").ok
     True
-    >>> [x.code for x in verify(d, pr, "==>\\n0 a\\n0 a\\n<==").errors]
+    >>> [x.code for x in verify(d, pr, "==>\\n0 a\\n1 a\\n<==").errors]
     ['H905']
     """
     parsed, report = _load_plan(plan)
