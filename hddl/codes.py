@@ -41,6 +41,22 @@ E, W, I = Severity.ERROR, Severity.WARNING, Severity.INFO
 _TABLE: list[tuple[str, Severity, str, str]] = [
     # --- H0xx syntax (owner: parsing) -------------------------------------------------------
     ("H001", E, "syntax error", "The text is not valid HDDL/PDDL at this point; the message says what was expected."),
+    ("H002", E, "empty input", "The text holds no tokens (only whitespace or comments)."),
+    ("H003", E, "missing ')'", "A form is never closed: the file ends, or the next top-level form starts, before its ')'. The form is closed there and parsed."),
+    ("H004", E, "extra ')'", "A ')' closes more than was opened, e.g. it closes (define ...) before the last top-level forms."),
+    ("H005", E, "unknown keyword", "A ':keyword' that HDDL does not have at this point; the hint names the closest one."),
+    ("H006", W, "keyword typo recovered", "A misspelt ':keyword' close to the one expected here (':parameter' for ':parameters') was read as that keyword."),
+    ("H007", E, "text after the end", "Tokens follow the ')' that closes (define ...)."),
+    ("H008", E, "form not allowed here", "A top-level form that does not belong to this kind of file (':objects' in a domain) or is unknown."),
+    ("H009", E, "unexpected end of file", "The text ends inside a declaration."),
+    ("H010", E, "duplicate part", "A declaration gives the same part twice (two ':parameters' in one action); the first one is used."),
+    ("H011", E, "wrong kind of file", "A domain was asked for and a problem found, or the other way round."),
+    ("H012", E, "not a definition", "The text does not start with '(define (domain|problem|tasks NAME)'."),
+    ("H020", E, "plan syntax error", "A line of an IPC 2020 plan is not a primitive step, a 'root' line or a decomposition 'id task args -> method ids'."),
+    ("H021", E, "plan has no '==>'", "The text has no '==>' line starting an IPC 2020 plan."),
+    ("H022", W, "plan has no '<=='", "The plan ends without the closing '<==' line (PANDA omits it); the plan is read to the end of the text."),
+    ("H023", E, "duplicate plan id", "Two lines of a plan use the same id."),
+    ("H030", E, "no HDDL found", "A model reply holds no '(define ...)' block and no '(:task'/'(:method'/'(:predicates'/'(:types'/'(:action' block."),
     # --- H1xx names (owner: validate) -------------------------------------------------------
     ("H101", W, "duplicate type", "A type is declared twice with the same parent; the second declaration is redundant."),
     ("H102", I, "type with several parents", "A type is declared more than once with different parents (PDDL multiple inheritance); it is a subtype of all of them."),

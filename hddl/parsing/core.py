@@ -1,0 +1,614 @@
+"""Reading a whole HDDL/PDDL file: split, parse each top-level form, recover, attach comments.
+
+A fast balanced-parenthesis pre-scan over the token list splits the file into its
+``(define (KIND NAME)`` head and its top-level ``(:...)`` forms; each form is parsed on its own
+by the Lark LALR parser (start rules ``define_head``, ``domain_item``, ``problem_item``,
+``tasks_item`` of ``grammars/hddl.lark``), so a bad declaration cannot hide the errors of the
+next one, and a form left open is closed where the next top-level form starts.  The big flat
+forms of problem files (``:objects``, ``:init``) go through :mod:`hddl.parsing.fast`, which
+yields the same nodes as the grammar (a test proves it) several times faster.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib.resources
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lark import Lark
+from lark.exceptions import UnexpectedInput, UnexpectedToken
+
+from .. import ast as A
+from .. import codes
+from ..diagnostics import Diagnostic, Report, Severity
+from ..source import Source, Span
+from . import fast
+from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
+from .transform import Builder, Section
+
+__all__ = ["Parsed", "grammar_text", "lark_parser", "parse_source"]
+
+START_RULES = ["file", "define_head", "domain_item", "problem_item", "tasks_item"]
+
+#: top-level forms, by file kind (the keyword after the form's "(")
+TOP_LEVEL = {
+    "domain": (":requirements", ":types", ":constants", ":predicates", ":functions",
+               ":task", ":method", ":action"),
+    "problem": (":domain", ":requirements", ":objects", ":htn", ":init", ":goal", ":metric",
+                ":constraints"),
+    "tasks": (":task",),
+}
+_ALL_TOP = frozenset(k for ks in TOP_LEVEL.values() for k in ks)
+_ITEM_RULE = {"domain": "domain_item", "problem": "problem_item", "tasks": "tasks_item"}
+
+
+@dataclass(slots=True)
+class Parsed:
+    """What :func:`hddl.load` returns: the (recovered) node, every diagnostic, the source.
+
+    ``node`` is ``None`` only when nothing could be built (empty text, no ``(define``).
+    """
+
+    node: A.Domain | A.Problem | A.TaskAnnotations | A.Plan | None
+    report: Report
+    source: Source
+
+    @property
+    def ok(self) -> bool:
+        return self.report.ok
+
+
+# ------------------------------------------------------------------------------ the parser
+
+
+def grammar_text() -> str:
+    """The grammar: ``hddl/grammars/hddl.lark`` in an installed wheel, else the repository's
+    ``grammars/hddl.lark`` (editable install, source checkout)."""
+    try:
+        res = importlib.resources.files("hddl").joinpath("grammars/hddl.lark")
+        if res.is_file():
+            return res.read_text(encoding="utf-8")
+    except (FileNotFoundError, ModuleNotFoundError):  # pragma: no cover - odd installs
+        pass
+    repo = Path(__file__).resolve().parents[2] / "grammars" / "hddl.lark"
+    return repo.read_text(encoding="utf-8")
+
+
+_LOCK = threading.RLock()
+_PARSER: tuple[Lark, Builder] | None = None
+
+
+def lark_parser() -> tuple[Lark, Builder]:
+    """The process-wide Lark parser (built on first use) and its transformer."""
+    global _PARSER
+    if _PARSER is None:
+        with _LOCK:
+            if _PARSER is None:
+                builder = Builder()
+                lark = Lark(
+                    grammar_text(),
+                    parser="lalr",
+                    lexer=TokenLexer,
+                    transformer=builder,
+                    start=START_RULES,
+                    maybe_placeholders=False,
+                )
+                _PARSER = (lark, builder)
+    return _PARSER
+
+
+# ------------------------------------------------------------------------------ words for errors
+
+_TERMINAL_WORDS = {
+    "LPAR": "'('",
+    "RPAR": "')'",
+    "NAME": "a name",
+    "VAR": "a variable (?x)",
+    "NUMBER": "a number",
+    "KEYWORD": "a requirement flag (:typing)",
+    "$END": "the end of the text",
+}
+
+
+def _terminal_word(name: str, lark: Lark) -> str:
+    w = _TERMINAL_WORDS.get(name)
+    if w is not None:
+        return w
+    for t in lark.terminals:
+        if t.name == name:
+            return f"'{t.pattern.value}'"
+    return name.lower()
+
+
+def _token_word(tok: Any) -> str:
+    t = tok.type
+    if t == "$END":
+        return "the end of the form"
+    v = tok.value
+    if t in ("LPAR", "RPAR"):
+        return f"'{v}'"
+    if t == "VAR":
+        return f"variable '{v}'"
+    if t == "NAME":
+        return f"name '{v}'"
+    if t == "NUMBER":
+        return f"number '{v}'"
+    return f"'{v}'"
+
+
+#: what a NAME is, by the nearest keyword before it
+_NAME_ROLE = {
+    ":predicates": "a predicate name",
+    ":precondition": "a predicate name",
+    ":effect": "a predicate name",
+    ":goal": "a predicate name",
+    ":init": "a predicate name",
+    "and": "a predicate name",
+    "or": "a predicate name",
+    "not": "a predicate name",
+    ":task": "a task name",
+    ":action": "an action name",
+    ":method": "a method name",
+    ":subtasks": "a task name or a subtask id",
+    ":tasks": "a task name or a subtask id",
+    ":ordered-subtasks": "a task name",
+    ":ordered-tasks": "a task name",
+    ":ordering": "a subtask id",
+    ":types": "a type name",
+    ":objects": "an object name",
+    ":constants": "a constant name",
+    ":domain": "the domain's name",
+    "-": "a type name",
+}
+
+
+# ------------------------------------------------------------------------------ the file reader
+
+
+@dataclass(slots=True)
+class _Reader:
+    source: Source
+    tokens: Tokens
+    lark: Lark
+    builder: Builder
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    use_fast: bool = True
+    #: offset just after the last top-level form (comments after it are trailing)
+    last_form_end: int = 0
+
+    def span_of(self, k: int) -> Span:
+        """The span of token ``k`` (the end of the text for ``k`` past the last token)."""
+        toks = self.tokens
+        if k >= len(toks.values):
+            n = len(self.source.text)
+            return self.source.span(n, n)
+        s = toks.starts[k]
+        return self.source.span(s, s + len(toks.values[k]))
+
+    def add(self, code: str, message: str, span: Span | None, *, hint: str | None = None,
+            context: str | None = None, related: tuple[Any, ...] = ()) -> None:
+        self.diagnostics.append(
+            codes.make(code, message, span, hint=hint, context=context, related=related)
+        )
+
+    # ---------------------------------------------------------------- one form
+
+    def parse_block(self, lo: int, hi: int, start: str, close: int = 0) -> Any:
+        """Parse tokens ``lo..hi`` (plus ``close`` synthetic ')') with a start rule; ``None``
+        (and a diagnostic) on a syntax error."""
+        toks = self.tokens
+        close_at = toks.starts[hi - 1] + len(toks.values[hi - 1]) if hi > lo else 0
+        block = Block(toks, lo, hi, close, close_at, self._on_typo)
+        context = self.form_context(lo)
+        self.builder.context = context
+        try:
+            return self.lark.parse(block, start=start)  # type: ignore[arg-type]
+        except UnexpectedToken as e:
+            self.syntax_error(e, block, start, context)
+        except UnexpectedInput as e:  # pragma: no cover - the custom lexer never raises these
+            self.add("H001", f"syntax error: {e}", self.span_of(lo), context=context)
+        return None
+
+    def form_context(self, lo: int) -> str | None:
+        v = self.tokens.values
+        if lo + 1 < len(v) and v[lo] == "(" and v[lo + 1][:1] == ":":
+            kw = v[lo + 1].lower()
+            if kw in (":task", ":method", ":action") and lo + 2 < len(v):
+                return f"{kw[1:]} {v[lo + 2]}"
+            return kw
+        return None
+
+    def _on_typo(self, k: int, written: str, read_as: str) -> None:
+        self.add(
+            "H006",
+            f"unknown keyword '{written}', read as '{read_as}'",
+            self.span_of(k),
+            hint=f"did you mean '{read_as}'?",
+            context=self.form_context_at(k),
+        )
+
+    def form_context_at(self, k: int) -> str | None:
+        """The context of the top-level form holding token ``k``."""
+        v = self.tokens.values
+        depth = 0
+        for i in range(k, -1, -1):
+            if v[i] == ")":
+                depth += 1
+            elif v[i] == "(":
+                if depth == 0 and i + 1 < len(v) and v[i + 1].lower() in _ALL_TOP:
+                    return self.form_context(i)
+                depth = max(0, depth - 1)
+        return None
+
+    def syntax_error(self, e: UnexpectedToken, block: Block, start: str, context: str | None) -> None:
+        tok = e.token
+        k = block.index
+        if tok.type == "$END" or k >= block.hi:
+            # the synthetic ')' or the end of the form: point just after the last token
+            k = block.hi
+            span = self.span_of(block.hi - 1) if block.hi > block.lo else self.span_of(block.lo)
+            if block.hi > block.lo:
+                end = span.end
+                span = self.source.span(end, end)
+        else:
+            span = self.span_of(k)
+        expected = sorted(e.expected)
+        words = self.expected_words(expected, k, block)
+        got = _token_word(tok)
+        hint: str | None = None
+        code = "H001"
+        if tok.type == "KEYWORD" or (isinstance(tok, Tok) and tok.value[:1] == ":" and tok.type not in expected):
+            code = "H005"
+            options = [
+                self.lark_terminal_value(x) for x in expected if self.lark_terminal_value(x)[:1] == ":"
+            ]
+            if start in _ITEM_RULE.values() and k == block.lo + 1:
+                code = "H008"
+                kind = next(kk for kk, rr in _ITEM_RULE.items() if rr == start)
+                options = list(TOP_LEVEL[kind])
+                allowed = ", ".join(options)
+                msg = (
+                    f"'{tok.value}' is not a top-level form of a {kind} file; "
+                    f"expected one of {allowed}"
+                )
+            else:
+                msg = f"unexpected {got}; expected {words}"
+            close = difflib.get_close_matches(tok.value.lower(), options, n=1, cutoff=0.6)
+            if close:
+                hint = f"did you mean '{close[0]}'?"
+            self.add(code, msg, span, hint=hint, context=context)
+            return
+        if tok.type == "$END":
+            msg = f"unexpected end of the form; expected {words}"
+        else:
+            msg = f"unexpected {got}; expected {words}"
+        self.add(code, msg, span, hint=hint, context=context)
+
+    def lark_terminal_value(self, name: str) -> str:
+        for t in self.lark.terminals:
+            if t.name == name:
+                return str(t.pattern.value)
+        return ""
+
+    def expected_words(self, expected: list[str], k: int, block: Block) -> str:
+        words: list[str] = []
+        for name in expected:
+            if name == "NAME":
+                words.append(self.name_role(k, block))
+            else:
+                words.append(_terminal_word(name, self.lark))
+        # keywords first in a stable order, then the rest
+        words = sorted(dict.fromkeys(words), key=lambda w: (w.startswith("a") or w.startswith("the"), w))
+        if len(words) > 6:
+            words = [*words[:6], "..."]
+        if len(words) == 1:
+            return words[0]
+        return ", ".join(words[:-1]) + " or " + words[-1]
+
+    def name_role(self, k: int, block: Block) -> str:
+        v = self.tokens.values
+        for i in range(min(k, len(v)) - 1, block.lo - 1, -1):
+            role = _NAME_ROLE.get(v[i].lower())
+            if role is not None:
+                return role
+        return "a name"
+
+    # ---------------------------------------------------------------- the whole file
+
+    def read(self, kind_hint: str | None) -> A.Domain | A.Problem | A.TaskAnnotations | None:
+        values = self.tokens.values
+        n = len(values)
+        if n == 0:
+            self.add("H002", "empty input: no HDDL here", self.source.span(0, 0))
+            return None
+        # the head: ( define ( KIND NAME )
+        head_end = min(n, 6)
+        if not (values[0] == "(" and n > 1 and values[1].lower() == "define"):
+            self.add(
+                "H012",
+                f"expected '(define (domain NAME)' or '(define (problem NAME)', found {_word(values[0])}",
+                self.span_of(0),
+            )
+            return None
+        head = self.parse_block(0, head_end, "define_head")
+        if head is None:
+            return None
+        assert isinstance(head, Section)
+        kind, name = head.value
+        if kind_hint is not None and kind != kind_hint:
+            self.add(
+                "H011",
+                f"expected a {_KIND_WORD[kind_hint]}, found a {_KIND_WORD[kind]} ({name})",
+                head.span,
+            )
+            return None
+        sections, end_index = self.read_forms(kind, head_end, head)
+        node = _assemble(kind, name, head, sections, self)
+        end_offset = (
+            self.tokens.starts[end_index] + 1 if end_index < n else len(self.source.text)
+        )
+        node = _with_span(node, self.source.span(self.tokens.starts[0], end_offset))
+        attach_comments(
+            node, self.tokens.comments, self.source, head.span.end, self.last_form_end or head.span.end
+        )
+        return node
+
+    def read_forms(self, kind: str, i: int, head: Section) -> tuple[list[Section], int]:
+        """Split the body into top-level forms and parse each; the index of define's ')'."""
+        values = self.tokens.values
+        n = len(values)
+        top = frozenset(TOP_LEVEL[kind])
+        rule = _ITEM_RULE[kind]
+        sections: list[Section] = []
+        end_index = n
+        while i < n:
+            v = values[i]
+            if v == ")":
+                if i + 2 < n and values[i + 1] == "(" and values[i + 2].lower() in top:
+                    self.add(
+                        "H004",
+                        f"extra ')': it closes (define ({kind} {head.value[1]}) before the "
+                        f"forms that follow",
+                        self.span_of(i),
+                        hint="remove this ')' or the one that closes the form before",
+                    )
+                    i += 1
+                    continue
+                end_index = i
+                if i + 1 < n:
+                    self.add(
+                        "H007",
+                        f"text after the end of the {_KIND_WORD[kind]}: {_word(values[i + 1])}",
+                        self.span_of(i + 1),
+                        hint="the ')' before it closes (define ...); remove the rest or an extra ')'",
+                    )
+                return sections, end_index
+            if v != "(":
+                self.add(
+                    "H001",
+                    f"unexpected {_word(v)} between top-level forms; expected '(' or ')'",
+                    self.span_of(i),
+                )
+                i += 1
+                continue
+            j, close, stop_reason = self.scan_form(i, top)
+            if close:
+                opened = self.span_of(i)
+                what = self.form_words(i, j)
+                if stop_reason == "eof":
+                    self.add(
+                        "H009",
+                        f"unexpected end of file: missing ')' to close {what} opened at line "
+                        f"{opened.line}",
+                        self.span_of(n),
+                        related=(codes.Related(opened, "opened here"),) if False else (),
+                    )
+                else:
+                    self.add(
+                        "H003",
+                        f"missing ')' to close {what} opened at line {opened.line}",
+                        self.span_of(j),
+                        hint=f"add {close} ')' before this form",
+                    )
+            section = self.parse_form(i, j, rule, close)
+            self.last_form_end = self.tokens.starts[j - 1] + len(values[j - 1])
+            if section is not None:
+                if isinstance(section, list):
+                    sections.extend(section)
+                else:
+                    sections.append(section)
+            i = j
+        self.add(
+            "H009",
+            f"unexpected end of file: missing ')' to close (define ({kind} {head.value[1]}) "
+            f"opened at line {head.span.line}",
+            self.span_of(n),
+        )
+        return sections, n
+
+    def form_words(self, i: int, j: int) -> str:
+        v = self.tokens.values
+        parts = v[i + 1 : min(j, i + 3)]
+        if parts and parts[0].lower() in (":task", ":method", ":action"):
+            return f"({' '.join(parts)}"
+        return f"({parts[0]}" if parts else "("
+
+    def scan_form(self, i: int, top: frozenset[str]) -> tuple[int, int, str]:
+        """Find the end of the form opening at ``i``: (index after it, missing ')', reason)."""
+        values = self.tokens.values
+        n = len(values)
+        depth = 0
+        j = i
+        while j < n:
+            w = values[j]
+            if w == "(":
+                if depth and j + 1 < n and values[j + 1].lower() in _ALL_TOP and values[j + 1][:1] == ":":
+                    return j, depth, "next"
+                depth += 1
+            elif w == ")":
+                depth -= 1
+                if depth == 0:
+                    return j + 1, 0, ""
+            j += 1
+        return n, depth, "eof"
+
+    def parse_form(self, i: int, j: int, rule: str, close: int) -> Section | None:
+        if self.use_fast and not close:
+            got = fast.try_form(self, i, j)
+            if got is not None:
+                return got
+        result = self.parse_block(i, j, rule, close)
+        if result is None:
+            return None
+        if isinstance(result, Section):
+            return result
+        # a declaration node (task, method, action)
+        return Section(_DECL_KIND[type(result)], result, result.span)
+
+
+_DECL_KIND: dict[type, str] = {A.Task: "task", A.Method: "method", A.Action: "action"}
+_KIND_WORD = {"domain": "domain", "problem": "problem", "tasks": "task file (define (tasks ...))"}
+
+
+def _word(v: str) -> str:
+    return f"'{v}'"
+
+
+def _with_span(node: Any, span: Span) -> Any:
+    object.__setattr__(node, "span", span)
+    return node
+
+
+def _assemble(kind: str, name: str, head: Section, sections: list[Section], r: _Reader) -> Any:
+    by: dict[str, list[Any]] = {}
+    spans: dict[str, Span] = {}
+    for s in sections:
+        if s.kind in ("requirements", "types", "constants", "predicates", "functions", "objects", "init"):
+            by.setdefault(s.kind, []).extend(s.value)
+        else:
+            if s.kind in ("domain", "htn", "goal", "metric", "constraints") and s.kind in spans:
+                r.add("H010", f"duplicate (:{s.kind} ...); the first one is used", s.keyword or s.span)
+                continue
+            by.setdefault(s.kind, []).append(s.value)
+        spans.setdefault(s.kind, s.span)
+    if kind == "domain":
+        return A.Domain(
+            name,
+            tuple(by.get("requirements", ())),
+            tuple(by.get("types", ())),
+            tuple(by.get("constants", ())),
+            tuple(by.get("predicates", ())),
+            tuple(by.get("functions", ())),
+            tuple(by.get("task", ())),
+            tuple(by.get("method", ())),
+            tuple(by.get("action", ())),
+        )
+    if kind == "problem":
+        domain = by.get("domain", [""])[0]
+        if "domain" not in by:
+            r.add("H001", f"problem {name} has no (:domain NAME)", head.span)
+        htn = by.get("htn", [None])[0]
+        return A.Problem(
+            name,
+            domain,
+            tuple(by.get("requirements", ())),
+            tuple(by.get("objects", ())),
+            htn,
+            tuple(by.get("init", ())),
+            by.get("goal", [None])[0],
+            by.get("metric", [None])[0],
+            by.get("constraints", [None])[0],
+        )
+    return A.TaskAnnotations(name, tuple(by.get("task", ())))
+
+
+# ------------------------------------------------------------------------------ comments
+
+
+def _comment_text(raw: str) -> str:
+    t = raw[1:]
+    if t.startswith(" "):
+        t = t[1:]
+    return t.rstrip()
+
+
+def _declarations(node: Any) -> list[Any]:
+    if isinstance(node, A.Domain):
+        decls: list[Any] = [*node.types, *node.predicates, *node.functions, *node.tasks,
+                            *node.methods, *node.actions]
+    elif isinstance(node, A.TaskAnnotations):
+        decls = list(node.tasks)
+    else:
+        decls = []
+    decls = [d for d in decls if d.span is not None]
+    decls.sort(key=lambda d: d.span.start)
+    return decls
+
+
+def attach_comments(
+    node: Any, comments: list[tuple[int, str]], source: Source, head_end: int, body_end: int
+) -> None:
+    """Give each declaration the comments before it (after the previous one ended), inside it
+    and after its end on its last line; comments before the first ``(define`` head end go to
+    the file node, those after the last declaration to ``trailing_comments``."""
+    if not comments:
+        return
+    decls = _declarations(node)
+    own: list[str] = []
+    trailing: list[str] = []
+    attached: dict[int, list[str]] = {}
+    di = 0
+    nd = len(decls)
+    for offset, raw in comments:
+        text = _comment_text(raw)
+        if offset < head_end or (
+            not attached and di == 0 and source.line_col(offset)[0] == source.line_col(head_end)[0]
+        ):
+            own.append(text)
+            continue
+        while di < nd and decls[di].span.end <= offset:
+            di += 1
+        if di > 0:
+            prev = decls[di - 1]
+            if prev.span.end_line == source.line_col(offset)[0]:
+                attached.setdefault(di - 1, []).append(text)
+                continue
+        if di < nd:
+            attached.setdefault(di, []).append(text)
+        elif decls or offset >= body_end:
+            trailing.append(text)
+        else:
+            own.append(text)
+    for idx, texts in attached.items():
+        d = decls[idx]
+        object.__setattr__(d, "comments", (*d.comments, *texts))
+    if own:
+        object.__setattr__(node, "comments", (*node.comments, *own))
+    if trailing:
+        if hasattr(node, "trailing_comments"):
+            object.__setattr__(node, "trailing_comments", (*node.trailing_comments, *trailing))
+        else:  # pragma: no cover - every file node has trailing_comments
+            object.__setattr__(node, "comments", (*node.comments, *trailing))
+
+
+# ------------------------------------------------------------------------------ entry point
+
+
+def parse_source(source: Source, kind: str | None = None, *, use_fast: bool = True) -> Parsed:
+    """Parse a whole source; never raises on bad input."""
+    lark, builder = lark_parser()
+    tokens = tokenize(source.text)
+    diagnostics: list[Diagnostic] = []
+    with _LOCK:
+        builder.begin(source, diagnostics)
+        reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast)
+        node = reader.read(kind)
+    report = Report(diagnostics, {source.path or "<string>": source})
+    return Parsed(node, report, source)
+
+
+def has_errors(diagnostics: list[Diagnostic]) -> bool:
+    return any(d.severity is Severity.ERROR for d in diagnostics)

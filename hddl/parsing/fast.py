@@ -1,0 +1,138 @@
+"""A fast path for the flat forms that make up most of a big problem file.
+
+``(:objects a b - t ...)`` and ``(:init (p a b) ...)`` are flat: names and one level of atoms.
+Huge problem files (Minecraft: 4 MB) are almost only these, and the general LALR machinery costs
+several microseconds per token there.  :func:`try_form` reads such a form straight from the
+token list and builds exactly the nodes (with the same spans) the grammar would; anything it does
+not recognise — a nested form, a numeric fluent ``(= (f) 1)``, a keyword, a stray symbol —
+makes it return ``None`` and the form goes through the grammar, which stays the parser of record
+(and reports any error).  ``tests/test_parse_fast.py`` proves the two give identical ASTs,
+spans included, over the corpus.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from .. import ast as A
+from .transform import Section, _make_spanner
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .core import _Reader
+
+__all__ = ["try_form"]
+
+#: base token types that the grammar reads as a name where a name is expected
+_NAMEISH_EXTRA = frozenset({"NUMBER"})
+
+
+def try_form(reader: _Reader, i: int, j: int) -> Section | None:
+    """The section of the form at tokens ``i..j`` if it is a flat ``:objects``/``:init``."""
+    values = reader.tokens.values
+    if j - i < 3 or values[i] != "(" or values[j - 1] != ")":
+        return None
+    kw = values[i + 1].lower()
+    if kw == ":init":
+        return _init(reader, i, j)
+    if kw == ":objects":
+        return _objects(reader, i, j)
+    return None
+
+
+def _classes(reader: _Reader) -> tuple[Any, frozenset[str]]:
+    lexer = reader.lark.parser.lexer
+    nameish = frozenset({"NAME", *lexer.word_keywords, *_NAMEISH_EXTRA})
+    return lexer, nameish
+
+
+def _init(reader: _Reader, i: int, j: int) -> Section | None:
+    toks = reader.tokens
+    values = toks.values
+    starts = toks.starts
+    lexer, nameish = _classes(reader)
+    base = lexer.base_type
+    cache = lexer.type_cache
+    span = _make_spanner(reader.source)
+    Atom, Const, Var = A.Atom, A.Const, A.Var
+    atoms: list[Any] = []
+    k = i + 2
+    end = j - 1
+    while k < end:
+        if values[k] != "(":
+            return None
+        p = values[k + 1] if k + 1 < end else ")"
+        pt = cache.get(p) or base(p)
+        if pt not in nameish:
+            return None
+        m = k + 2
+        args: list[Any] = []
+        while m < end:
+            v = values[m]
+            if v == ")":
+                break
+            t = cache.get(v) or base(v)
+            s = starts[m]
+            if t in nameish:
+                args.append(Const(v, span(s, s + len(v))))
+            elif t == "VAR":
+                args.append(Var(v, span(s, s + len(v))))
+            else:
+                return None
+            m += 1
+        else:
+            return None
+        atoms.append(Atom(p, tuple(args), span(starts[k], starts[m] + 1)))
+        k = m + 1
+    s0 = starts[i]
+    kw = starts[i + 1]
+    return Section(
+        "init",
+        tuple(atoms),
+        span(s0, starts[j - 1] + 1),
+        span(kw, kw + len(values[i + 1])),
+    )
+
+
+def _objects(reader: _Reader, i: int, j: int) -> Section | None:
+    toks = reader.tokens
+    values = toks.values
+    starts = toks.starts
+    lexer, nameish = _classes(reader)
+    base = lexer.base_type
+    cache = lexer.type_cache
+    span = _make_spanner(reader.source)
+    Parameter = A.Parameter
+    out: list[Any] = []
+    pending: list[int] = []
+    k = i + 2
+    end = j - 1
+    while k < end:
+        v = values[k]
+        t = cache.get(v) or base(v)
+        if t in nameish:
+            pending.append(k)
+            k += 1
+        elif t == "DASH":
+            if not pending or k + 1 >= end:
+                return None
+            ty = values[k + 1]
+            if (cache.get(ty) or base(ty)) not in nameish:
+                return None  # (either ...) or an error: the grammar decides
+            for q in pending:
+                s = starts[q]
+                out.append(Parameter(values[q], ty, span(s, s + len(values[q]))))
+            pending = []
+            k += 2
+        else:
+            return None
+    for q in pending:
+        s = starts[q]
+        out.append(Parameter(values[q], None, span(s, s + len(values[q]))))
+    s0 = starts[i]
+    kw = starts[i + 1]
+    return Section(
+        "objects",
+        tuple(out),
+        span(s0, starts[j - 1] + 1),
+        span(kw, kw + len(values[i + 1])),
+    )

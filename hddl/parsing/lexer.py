@@ -1,0 +1,180 @@
+"""The tokenizer and the custom Lark lexer.
+
+One compiled regular expression splits the whole text into words, parentheses and ``;``
+comments (about 15 MB/s); a word's token type is looked up once per distinct spelling (names
+repeat a lot).  The Lark lexer then only walks a slice of that token list, adapting keyword
+tokens to the parser state the way Lark's contextual lexer does: a word that spells a keyword is
+read as ``NAME`` where the keyword cannot appear (a predicate may be called ``domain``), a known
+``:keyword`` as ``KEYWORD`` where only a requirement flag fits (``:constraints`` is both), and an
+unknown ``:keyword`` close to one the parser accepts (``:parameter``) is read as that keyword
+with a warning.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+from lark.lexer import Lexer, LexerState
+
+__all__ = ["TOKEN_RE", "Block", "Tok", "TokenLexer", "Tokens", "tokenize"]
+
+#: words, parentheses and comments; whitespace is skipped by ``finditer``
+TOKEN_RE = re.compile(r"[()]|;[^\n]*|[^\s();]+")
+_NUMBER_RE = re.compile(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?\Z")
+
+
+class Tok:
+    """A token as the Lark parser sees it: ``type`` and ``value``, with character offsets.
+
+    Lighter than :class:`lark.Token`; the attributes Lark reads when it builds its end-of-input
+    token (``line`` etc.) are class-level ``None``.
+    """
+
+    __slots__ = ("end_pos", "start_pos", "type", "value")
+    line: int | None = None
+    column: int | None = None
+    end_line: int | None = None
+    end_column: int | None = None
+
+    def __init__(self, type: str, value: str, start_pos: int, end_pos: int) -> None:
+        self.type = type
+        self.value = value
+        self.start_pos = start_pos
+        self.end_pos = end_pos
+
+    def __repr__(self) -> str:
+        return f"Tok({self.type}, {self.value!r}, {self.start_pos})"
+
+
+@dataclass(slots=True)
+class Tokens:
+    """The tokens of a whole text: parallel lists of values and start offsets; comments apart."""
+
+    values: list[str]
+    starts: list[int]
+    #: (start offset, text) of each ``;`` comment, in order
+    comments: list[tuple[int, str]]
+
+
+def tokenize(text: str) -> Tokens:
+    """Split ``text`` into tokens (values and offsets) and comments."""
+    values: list[str] = []
+    starts: list[int] = []
+    comments: list[tuple[int, str]] = []
+    vappend = values.append
+    sappend = starts.append
+    for m in TOKEN_RE.finditer(text):
+        v = m.group()
+        if v[0] == ";":
+            comments.append((m.start(), v))
+        else:
+            vappend(v)
+            sappend(m.start())
+    return Tokens(values, starts, comments)
+
+
+@dataclass(slots=True)
+class Block:
+    """What one Lark parse reads: tokens ``lo..hi`` of ``tokens`` plus ``close`` synthetic
+    ``)`` at offset ``close_at`` (recovery of a form left open)."""
+
+    tokens: Tokens
+    lo: int
+    hi: int
+    close: int = 0
+    close_at: int = 0
+    #: called as ``on_typo(token_index, written, read_as)`` when a keyword typo is recovered
+    on_typo: Callable[[int, str, str], None] | None = None
+    #: index of the token the lexer is at (for error messages)
+    index: int = field(default=-1)
+
+
+class TokenLexer(Lexer):
+    """The Lark lexer over a :class:`Block` (pass the block as the text to ``Lark.parse``)."""
+
+    __future_interface__ = 2
+
+    def __init__(self, lexer_conf: Any) -> None:
+        self.keywords: dict[str, str] = {}
+        for t in lexer_conf.terminals:
+            pattern = t.pattern
+            if type(pattern).__name__ == "PatternStr":
+                self.keywords[pattern.value.lower()] = t.name
+        self.word_keywords = frozenset(
+            n for v, n in self.keywords.items() if v[0].isalpha()
+        )
+        self.colon_keywords = {n: v for v, n in self.keywords.items() if v[0] == ":"}
+        self.type_cache: dict[str, str] = {}
+
+    def base_type(self, v: str) -> str:
+        """The token type of a word before the parser state is taken into account."""
+        t = self.type_cache.get(v)
+        if t is None:
+            c = v[0]
+            kw = self.keywords.get(v.lower())
+            if kw is not None:
+                t = kw
+            elif c == "?":
+                t = "VAR"
+            elif c == ":":
+                t = "KEYWORD"
+            elif _NUMBER_RE.match(v):
+                t = "NUMBER"
+            else:
+                t = "NAME"
+            if len(self.type_cache) < 200_000:
+                self.type_cache[v] = t
+        return t
+
+    def lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Tok]:
+        block: Block = lexer_state.text
+        toks = block.tokens
+        values = toks.values
+        starts = toks.starts
+        states = parser_state.parse_conf.states
+        stack = parser_state.state_stack
+        cache = self.type_cache
+        base_type = self.base_type
+        fixed = _FIXED
+        for k in range(block.lo, block.hi):
+            v = values[k]
+            t = cache.get(v) or base_type(v)
+            if t not in fixed:
+                accepts = states[stack[-1]]
+                if t not in accepts:
+                    block.index = k
+                    t = self.adapt(t, v, k, accepts, block)
+            s = starts[k]
+            yield Tok(t, v, s, s + len(v))
+        block.index = block.hi
+        at = block.close_at
+        for _ in range(block.close):
+            yield Tok("RPAR", ")", at, at)
+
+    def adapt(self, t: str, v: str, k: int, accepts: dict[str, Any], block: Block) -> str:
+        """The type a token takes where its base type ``t`` is not accepted."""
+        if t in self.word_keywords or t == "NUMBER":
+            if "NAME" in accepts:
+                return "NAME"
+        elif t == "KEYWORD" or t in self.colon_keywords:
+            if "KEYWORD" in accepts:
+                return "KEYWORD"
+            options = {self.colon_keywords[a]: a for a in accepts if a in self.colon_keywords}
+            match = difflib.get_close_matches(v.lower(), list(options), n=2, cutoff=0.8)
+            if len(match) == 1 or (match and _prefix_related(v.lower(), match[0])):
+                if block.on_typo is not None:
+                    block.on_typo(k, v, match[0])
+                return options[match[0]]
+        return t
+
+
+def _prefix_related(a: str, b: str) -> bool:
+    return a.startswith(b) or b.startswith(a)
+
+
+#: token types never adapted to the parser state
+_FIXED = frozenset({"LPAR", "RPAR", "VAR", "NAME"})
