@@ -146,6 +146,7 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H920", E, "ordering violated", "A `<` constraint (or `:ordered-subtasks`) of a method or of the initial task network is contradicted by the order of the primitive steps below the two subtasks."),
     ("H921", E, "method precondition violated", "A method's precondition holds in no state where the method can be applied: after everything ordered before the task and before its first primitive step (PANDA semantics)."),
     ("H922", E, "decomposition without root", "The plan has decomposition lines but no `root` line, so the refinement cannot be checked."),
+    ("H924", E, "method constraint violated", "The objects bound to a method's (or the initial network's) variables contradict its `:constraints` (`(= ...)`, `(not (= ...))`, `(sortof ?x - T)`)."),
     ("H923", I, "rest of plan not simulated", "Simulation stopped at the first step that could not be executed; later steps, the goal and the method preconditions that depend on later states were not checked."),
     # H940-H949: goal problems (owner: goals)
     ("H940", E, "undeclared object in PDDL problem", "The PDDL problem's `:init` or `:goal` uses an object that is neither declared in `:objects` nor a constant of the domain."),

@@ -541,6 +541,7 @@ class _Checker:
         app = _Applied(node, method, method.network, method.parameters, binding, children=children)
         self._match(app, f"{node.describe()} with method '{method.name}'", d.span, related)
         if app.assignment:
+            self._check_constraints(app, f"{node.describe()} with method '{method.name}'", d.span, related)
             for p in method.parameters:
                 v = app.binding.get(key(p.name))
                 if v is not None and not self.world.has_type(v, p.type):
@@ -561,7 +562,46 @@ class _Checker:
             return _Applied(None, None, TaskNetwork(), (), {}, children=known)
         app = _Applied(None, None, htn.network, htn.parameters, {}, children=known)
         self._match(app, "the root line", span, ())
+        if app.assignment:
+            self._check_constraints(app, "the root line", span, ())
         return app
+
+    def _check_constraints(self, app: _Applied, what: str, span: Span | None, related: tuple[Related, ...]) -> None:
+        """A network's ``:constraints``: state-independent conditions on its variables."""
+        f = app.network.constraints
+        if f is None:
+            return
+        free = tuple(
+            p for p in app.params if key(p.name) not in app.binding and key(p.name) in _formula_vars(f, set())
+        )
+        if self._constraint(Exists(free, f) if free else f, app.binding):
+            return
+        self.error(
+            "H924",
+            f"{what}: the constraints {self.world.render(f, app.binding)} do not hold",
+            span,
+            related=related,
+        )
+
+    def _constraint(self, f: Formula, binding: dict[str, str]) -> bool:
+        world = self.world
+        try:
+            if isinstance(f, Atom) and key(f.predicate) in ("sortof", "typeof", "type-of") and len(f.args) == 2:
+                return world.has_type(world.spelling(world.value(f.args[0], binding)), f.args[1].name)
+            if isinstance(f, And):
+                return all(self._constraint(a, binding) for a in f.args)
+            if isinstance(f, Or):
+                return any(self._constraint(a, binding) for a in f.args)
+            if isinstance(f, Not):
+                return not self._constraint(f.arg, binding)
+            if isinstance(f, Exists):
+                return any(self._constraint(f.body, b) for b in world.assignments(f.parameters, binding))
+            if isinstance(f, Forall):
+                return all(self._constraint(f.body, b) for b in world.assignments(f.parameters, binding))
+            # equality and anything else: as a formula on the initial state
+            return world.holds(f, self.states[0], binding)
+        except Unbound:
+            return False
 
     # ------------------------------------------------------------------ matching
 

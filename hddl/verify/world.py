@@ -188,7 +188,7 @@ class World:
 
     # ---------------------------------------------------------------- formulas
 
-    def _assignments(self, params: tuple[Parameter, ...], binding: Binding) -> Iterator[dict[str, str]]:
+    def assignments(self, params: tuple[Parameter, ...], binding: Binding) -> Iterator[dict[str, str]]:
         """Every extension of ``binding`` to the quantified ``params`` (by their types)."""
         domains = [self.objects_of(p.type) for p in params]
 
@@ -223,9 +223,9 @@ class World:
                 f.consequent, state, binding
             )
         if isinstance(f, Exists):
-            return any(self.holds(f.body, state, b) for b in self._assignments(f.parameters, binding))
+            return any(self.holds(f.body, state, b) for b in self.assignments(f.parameters, binding))
         if isinstance(f, Forall):
-            return all(self.holds(f.body, state, b) for b in self._assignments(f.parameters, binding))
+            return all(self.holds(f.body, state, b) for b in self.assignments(f.parameters, binding))
         if isinstance(f, Comparison):
             left = self._number(f.left, state, binding)
             right = self._number(f.right, state, binding)
@@ -304,7 +304,7 @@ class World:
             for a in e.args:
                 self._collect(a, state, binding, adds, dels, updates)
         elif isinstance(e, Forall):
-            for b in self._assignments(e.parameters, binding):
+            for b in self.assignments(e.parameters, binding):
                 self._collect(e.body, state, b, adds, dels, updates)
         elif isinstance(e, When):
             if self.holds(e.condition, state, binding):
