@@ -34,6 +34,7 @@ __all__ = [
     "Action",
     "And",
     "Atom",
+    "CausalLink",
     "Comparison",
     "Const",
     "Decomposition",
@@ -396,6 +397,16 @@ class Ordering:
 
 
 @dataclass(frozen=True, slots=True)
+class CausalLink:
+    """``(producer literal consumer)`` of a hybrid-HDDL ``:causallinks`` list (subtask ids)."""
+
+    producer: str
+    literal: Formula
+    consumer: str
+    span: Span | None = _span()
+
+
+@dataclass(frozen=True, slots=True)
 class TaskNetwork:
     """Subtasks, orderings and constraints of a method or the problem's ``:htn``.
 
@@ -408,6 +419,8 @@ class TaskNetwork:
     constraints: Formula | None = None
     ordered: bool = False
     span: Span | None = _span()
+    #: ``:causallinks`` of hybrid HDDL (a few IPC 2020 "other" domains), in source order
+    causal_links: tuple[CausalLink, ...] = ()
 
     @property
     def is_total_order(self) -> bool:
@@ -604,6 +617,8 @@ class TaskAnnotations:
     tasks: tuple[Task, ...] = ()
     span: Span | None = _span()
     comments: tuple[str, ...] = _comments()
+    #: comments after the last task, before the closing parenthesis
+    trailing_comments: tuple[str, ...] = _comments()
 
     def task(self, name: str) -> Task | None:
         return _find(self.tasks, name)  # type: ignore[no-any-return]

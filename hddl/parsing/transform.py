@@ -294,6 +294,7 @@ class Builder(Transformer[Any, Any]):
         ordering: tuple[A.Ordering, ...] = ()
         constraints: A.Formula | None = None
         ordered = False
+        links: tuple[A.CausalLink, ...] = ()
         seen: set[str] = set()
         first: Span | None = None
         for s in items:
@@ -309,10 +310,12 @@ class Builder(Transformer[Any, Any]):
                 ordered = _NETWORK_KEYS[key]
             elif kind == "ordering":
                 ordering = value
+            elif kind == "causallinks":
+                links = value
             else:
                 constraints = value
         net_span = span if first is None else self.span(first.start, items[-1].span.end)
-        return A.TaskNetwork(subtasks, ordering, constraints, ordered, net_span)
+        return A.TaskNetwork(subtasks, ordering, constraints, ordered, net_span, links)
 
     # ---------------------------------------------------------------- task networks
 
@@ -337,6 +340,17 @@ class Builder(Transformer[Any, Any]):
         return Section(
             "network", ("constraints", c[1]), self.span(c[0].start_pos, _end(c[1])), self._tokspan(c[0])
         )
+
+    def causal_links(self, c: list[Any]) -> Section:
+        return Section(
+            "network",
+            ("causallinks", tuple(c[1])),
+            self.span(c[0].start_pos, _end_list(c[1], c[0])),
+            self._tokspan(c[0]),
+        )
+
+    def causal_link(self, c: list[Any]) -> A.CausalLink:
+        return A.CausalLink(c[1].value, c[2], c[3].value, self._outer(c))
 
     def empty_list(self, c: list[Any]) -> _Items:
         return _Items([], c[-1].end_pos)
