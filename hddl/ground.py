@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Union
 
@@ -507,6 +507,41 @@ def _gf_or(parts: Sequence[GF]) -> GF:
     return ("or", tuple(out))
 
 
+def _formula_vars(f: ast.Formula | None) -> set[str]:
+    """Keys of the variables a formula mentions (bound ones included; over-approximation)."""
+    out: set[str] = set()
+    todo: list[object] = [f]
+    while todo:
+        x = todo.pop()
+        if x is None:
+            continue
+        if isinstance(x, ast.Var):
+            out.add(key(x.name))
+        elif isinstance(x, (ast.Atom, ast.Subtask)):
+            todo.extend(x.args)
+        elif isinstance(x, ast.Equals):
+            todo.extend((x.left, x.right))
+        elif isinstance(x, (ast.Not,)):
+            todo.append(x.arg)
+        elif isinstance(x, (ast.And, ast.Or)):
+            todo.extend(x.args)
+        elif isinstance(x, ast.Imply):
+            todo.extend((x.antecedent, x.consequent))
+        elif isinstance(x, (ast.Exists, ast.Forall)):
+            todo.append(x.body)
+        elif isinstance(x, ast.When):
+            todo.extend((x.condition, x.effect))
+    return out
+
+
+def _const_true(_: tuple[int, ...]) -> GF:
+    return True
+
+
+def _const_false(_: tuple[int, ...]) -> GF:
+    return False
+
+
 def _masks(f: GF) -> tuple[int, int, tuple[GF, ...]] | None:
     """Split a ground formula into (pos, neg, extra); None when it is unsatisfiable."""
     if f is False:
@@ -593,6 +628,105 @@ class _Instantiator:
         if isinstance(f, ast.Comparison):
             raise GroundError(f"numeric conditions are not supported (in {where})")
         raise GroundError(f"unsupported condition {type(f).__name__} in {where}")
+
+    def compile(
+        self, f: ast.Formula | None, vindex: dict[str, int], width: int, where: str
+    ) -> Callable[[tuple[int, ...]], GF]:
+        """Compile a formula over variables at the binding positions ``vindex`` (the binding
+        has ``width`` entries) into a function from a binding tuple to its ground formula."""
+        if f is None:
+            return _const_true
+        if isinstance(f, ast.Atom):
+            pred = key(f.predicate)
+            terms = self.g.compile_terms(f.args, vindex, where)
+            pos = tuple(t[1] if t[0] == "v" else -1 - t[1] for t in terms)
+            if pred not in self.g.fluent_preds:
+                rows = frozenset(self.static.get(pred, ()))
+                if all(p < 0 for p in pos):
+                    const = tuple(-1 - p for p in pos) in rows
+                    return _const_true if const else _const_false
+                return lambda b: tuple(b[p] if p >= 0 else -1 - p for p in pos) in rows
+            fb = self.fact_bit
+
+            def atom(b: tuple[int, ...]) -> GF:
+                bit = fb.get((pred, tuple(b[p] if p >= 0 else -1 - p for p in pos)))
+                return False if bit is None else ("lit", bit, True)
+
+            return atom
+        if isinstance(f, ast.Equals):
+            lt, rt = self.g.compile_terms((f.left, f.right), vindex, where)
+            lp = lt[1] if lt[0] == "v" else -1 - lt[1]
+            rp = rt[1] if rt[0] == "v" else -1 - rt[1]
+            return lambda b: (b[lp] if lp >= 0 else -1 - lp) == (b[rp] if rp >= 0 else -1 - rp)
+        if isinstance(f, ast.Not):
+            inner = self.compile(f.arg, vindex, width, where)
+            return lambda b: _gf_not(inner(b))
+        if isinstance(f, ast.And):
+            parts = [self.compile(a, vindex, width, where) for a in f.args]
+
+            def conj(b: tuple[int, ...]) -> GF:
+                out: list[GF] = []
+                for part in parts:
+                    x = part(b)
+                    if x is False:
+                        return False
+                    if x is not True:
+                        out.append(x)
+                return _gf_and(out)
+
+            return conj
+        if isinstance(f, ast.Or):
+            ors = [self.compile(a, vindex, width, where) for a in f.args]
+            return lambda b: _gf_or([p(b) for p in ors])
+        if isinstance(f, ast.Imply):
+            ante = self.compile(f.antecedent, vindex, width, where)
+            cons = self.compile(f.consequent, vindex, width, where)
+            return lambda b: _gf_or([_gf_not(ante(b)), cons(b)])
+        if isinstance(f, (ast.Exists, ast.Forall)):
+            vi = dict(vindex)
+            for i, prm in enumerate(f.parameters):
+                vi[key(prm.name)] = width + i
+            body = self.compile(f.body, vi, width + len(f.parameters), where)
+            doms = [self.g.domain_of(prm.type) for prm in f.parameters]
+            combine = _gf_or if isinstance(f, ast.Exists) else _gf_and
+            return lambda b: combine([body(b + c) for c in itertools.product(*doms)])
+        if isinstance(f, ast.Comparison):
+            raise GroundError(f"numeric conditions are not supported (in {where})")
+        raise GroundError(f"unsupported condition {type(f).__name__} in {where}")
+
+    def compile_constraints(
+        self, m: ast.Method, vindex: dict[str, int], where: str
+    ) -> Callable[[tuple[int, ...]], bool] | None:
+        """Method ``:constraints`` ((in)equalities, ``sortof`` type tests) as a test that
+        returns True when a binding violates them."""
+        c = m.network.constraints
+        if c is None:
+            return None
+        tests: list[Callable[[tuple[int, ...]], bool]] = []
+        for part in ast.conjuncts(c):
+            neg = False
+            f = part
+            if isinstance(f, ast.Not):
+                neg, f = True, f.arg
+            if (
+                isinstance(f, ast.Atom)
+                and key(f.predicate) in ("sortof", "type-of", "typeof")
+                and len(f.args) == 2
+                and isinstance(f.args[1], ast.Const)
+            ):
+                members = self.g.type_sets.get(key(f.args[1].name), frozenset())
+                (t0,) = self.g.compile_terms(f.args[:1], vindex, where)
+                p0 = t0[1] if t0[0] == "v" else -1 - t0[1]
+                tests.append(
+                    lambda b, p0=p0, members=members, neg=neg: (
+                        (b[p0] if p0 >= 0 else -1 - p0) in members
+                    )
+                    == neg
+                )
+            else:
+                fn = self.compile(part, vindex, len(m.parameters), where)
+                tests.append(lambda b, fn=fn: fn(b) is False)
+        return lambda b: any(t(b) for t in tests)
 
     def _expand(
         self, params: Sequence[ast.Parameter], env: dict[str, int]
@@ -833,6 +967,8 @@ def ground(
         sub_terms: list[tuple[str, tuple[CTerm, ...]]]
         preds: tuple[frozenset[int], ...] | None
         compound: set[str]
+        pre: Callable[[tuple[int, ...]], GF]
+        cons: Callable[[tuple[int, ...]], bool] | None
 
     lms: list[_LM] = []
     all_methods = [*methods_src, top_method]
@@ -878,7 +1014,18 @@ def ground(
         order, preds = _network_preds(m.network, where)
         sub_terms = [sub_terms[i] for i in order]
         total_order = total_order and preds is None
-        lms.append(_LM(m, var_keys, domains, lits, head, sub_terms, preds, compound))
+        # a variable used nowhere only needs its type to be non-empty: one witness suffices
+        used = _formula_vars(m.precondition) | _formula_vars(m.network.constraints)
+        used |= {key(t.name) for t in m.task_args if isinstance(t, ast.Var)}
+        used |= {key(t.name) for st in m.network.subtasks for t in st.args if isinstance(t, ast.Var)}
+        for vi, vk in enumerate(var_keys):
+            if vk not in used and vindex[vk] == vi:
+                domains[vi] = domains[vi][:1]
+        pre_fn = inst.compile(m.precondition, vindex, len(var_keys), where)
+        cons_fn = inst.compile_constraints(m, vindex, where)
+        lms.append(
+            _LM(m, var_keys, domains, lits, head, sub_terms, preds, compound, pre_fn, cons_fn)
+        )
 
     rels: dict[str, _Relation] = dict(facts)
     rels.update(task_rel)
@@ -887,7 +1034,7 @@ def ground(
     # ground tasks by (key, args) -> index into tasks; tasks[0] is the top
     tasks: list[GroundTask] = [GroundTask(TOP_NAME, ())]
     task_index: dict[tuple[str, tuple[int, ...]], int] = {(TOP_NAME, ()): 0}
-    raw_methods: list[tuple[int, tuple[int, ...]]] = []  # (lifted method, binding)
+    raw_methods: list[tuple[int, tuple[int, ...], GF]] = []  # (lifted method, binding, pre)
     seen_bindings: list[set[tuple[int, ...]]] = [set() for _ in lms]
     changed_tasks: set[str] | None = None
     domain_lms = lms[:-1]
@@ -897,19 +1044,15 @@ def ground(
             if changed_tasks is not None and not (lm.compound & changed_tasks):
                 continue
             seen = seen_bindings[li]
-            where = f"method {lm.m.name}"
+            pre_fn, cons_fn = lm.pre, lm.cons
             for b in list(g.join(lm.domains, lm.literals, rels)):
                 if b in seen:
                     continue
-                env = dict(zip(lm.var_keys, b))
-                if inst.formula(lm.m.precondition, env, where) is False:
-                    seen.add(b)
-                    continue
-                if _constraints_fail(inst, lm.m, env, where):
-                    seen.add(b)
-                    continue
                 seen.add(b)
-                raw_methods.append((li, b))
+                pre_gf = pre_fn(b)
+                if pre_gf is False or (cons_fn is not None and cons_fn(b)):
+                    continue
+                raw_methods.append((li, b, pre_gf))
                 if len(raw_methods) > max_methods:
                     raise GroundError(
                         f"grounding produced more than {max_methods} methods; the domain is too "
@@ -926,10 +1069,9 @@ def ground(
     top_li = len(lms) - 1
     top_lm = lms[top_li]
     for b in g.join(top_lm.domains, top_lm.literals, rels):
-        env = dict(zip(top_lm.var_keys, b))
-        if _constraints_fail(inst, top_lm.m, env, "the initial task network"):
+        if top_lm.cons is not None and top_lm.cons(b):
             continue
-        raw_methods.append((top_li, b))
+        raw_methods.append((top_li, b, True))
     t_methods = time.monotonic()
 
     # ---- build ground methods with ids
@@ -948,12 +1090,10 @@ def ground(
 
     # provisional encoding: primitive -> ("a", index), compound -> ("t", index)
     prov: list[tuple[str, int, int, list[tuple[str, int]], tuple[frozenset[int], ...] | None, tuple[str, ...]]] = []
-    for li, b in raw_methods:
+    for li, b, pre_gf in raw_methods:
         lm = lms[li]
-        where = "the initial task network" if li == top_li else f"method {lm.m.name}"
-        env = dict(zip(lm.var_keys, b))
         subs: list[tuple[str, int]] = []
-        pre = _masks(inst.formula(lm.m.precondition, env, where)) if lm.m.precondition else (0, 0, ())
+        pre = _masks(pre_gf)
         if pre is None:
             continue
         has_pre = lm.m.precondition is not None and pre != (0, 0, ())
@@ -1064,119 +1204,93 @@ def _effect_atoms_with_forall(
         yield from _effect_atoms_with_forall(e.effect, positive, params)
 
 
-def _constraints_fail(
-    inst: _Instantiator, m: ast.Method, env: dict[str, int], where: str
-) -> bool:
-    """Method ``:constraints``: (in)equalities and ``sortof``-style type constraints."""
-    c = m.network.constraints
-    if c is None:
-        return False
-    for part in ast.conjuncts(c):
-        neg = False
-        f = part
-        if isinstance(f, ast.Not):
-            neg, f = True, f.arg
-        if isinstance(f, ast.Equals):
-            same = inst.term(f.left, env, where) == inst.term(f.right, env, where)
-            if same == neg:
-                return True
-        elif isinstance(f, ast.Atom) and key(f.predicate) in ("sortof", "type-of", "typeof"):
-            # (sortof ?x - T) reads as an atom over ?x and T
-            if len(f.args) == 2 and isinstance(f.args[1], ast.Const):
-                typ = key(f.args[1].name)
-                v = inst.term(f.args[0], env, where)
-                inside = v in inst.g.type_sets.get(typ, frozenset())
-                if inside == neg:
-                    return True
-        else:
-            if inst.formula(part, env, where) is False:
-                return True
-    return False
-
-
 def _prune(model: GroundModel) -> GroundModel:
-    """Iterate top-down reachability, relaxed action reachability and bottom-up removal of
-    unrefinable tasks to a fixpoint, then renumber everything densely."""
+    """Iterate relaxed action reachability, bottom-up removal of unrefinable tasks and
+    top-down reachability from the top task to a fixpoint, then renumber everything densely."""
     na = len(model.actions)
     nt = len(model.tasks)
-    alive_m = [True] * len(model.methods)
+    nm = len(model.methods)
+    alive_m = [True] * nm
     methods_of: list[list[int]] = [[] for _ in range(nt)]
+    users: list[list[int]] = [[] for _ in range(na + nt)]
     for mi, m in enumerate(model.methods):
         methods_of[m.task - na].append(mi)
-    alive_a = [True] * na
-    alive_t = [True] * nt
-    while True:
-        changed = False
-        # bottom-up: a compound task needs a live method; a method needs live subtasks
-        progress = True
-        while progress:
-            progress = False
-            for ti in range(nt):
-                if alive_t[ti] and not any(alive_m[mi] for mi in methods_of[ti]):
-                    alive_t[ti] = False
-                    progress = changed = True
-            for mi, m in enumerate(model.methods):
-                if alive_m[mi] and not all(
-                    alive_a[s] if s < na else alive_t[s - na] for s in m.subtasks
-                ):
+        for s in set(m.subtasks):
+            users[s].append(mi)
+    live_count = [len(ms) for ms in methods_of]
+    alive = [True] * (na + nt)  # unified task-id space: actions, then compound tasks
+
+    def kill(dead: list[int]) -> None:
+        """Bottom-up: a method with a dead subtask dies; a task without live methods dies."""
+        while dead:
+            x = dead.pop()
+            for mi in users[x]:
+                if alive_m[mi]:
                     alive_m[mi] = False
-                    progress = changed = True
-        # top-down from the top task
-        reach_t = [False] * nt
-        reach_a = [False] * na
-        reach_m = [False] * len(model.methods)
-        if alive_t[0]:
-            reach_t[0] = True
-            todo = [0]
-            while todo:
-                ti = todo.pop()
-                for mi in methods_of[ti]:
-                    if not alive_m[mi] or reach_m[mi]:
-                        continue
-                    reach_m[mi] = True
-                    for s in model.methods[mi].subtasks:
-                        if s < na:
-                            reach_a[s] = True
-                        elif not reach_t[s - na]:
-                            reach_t[s - na] = True
-                            todo.append(s - na)
-        for i in range(na):
-            if alive_a[i] and not reach_a[i]:
-                alive_a[i] = False
-                changed = True
-        for i in range(nt):
-            if alive_t[i] and not reach_t[i]:
-                alive_t[i] = False
-                changed = True
-        for i in range(len(alive_m)):
-            if alive_m[i] and not reach_m[i]:
-                alive_m[i] = False
-                changed = True
+                    t = model.methods[mi].task
+                    live_count[t - na] -= 1
+                    if live_count[t - na] == 0 and alive[t]:
+                        alive[t] = False
+                        dead.append(t)
+
+    kill([na + ti for ti in range(nt) if live_count[ti] == 0 and not alive.__setitem__(na + ti, False)])
+    while True:
         # relaxed reachability of the live actions from the initial state
         reached = model.init
-        fired = [False] * na
-        live = [i for i in range(na) if alive_a[i]]
+        pending = [i for i in range(na) if alive[i]]
+        pres = [a.pre_pos for a in model.actions]
+        adds = []
+        for a in model.actions:
+            add = a.add
+            for c in a.cond:
+                add |= c[3]
+            adds.append(add)
         grow = True
         while grow:
             grow = False
-            for i in live:
-                if fired[i]:
-                    continue
-                a = model.actions[i]
-                if reached & a.pre_pos == a.pre_pos:
-                    fired[i] = True
-                    add = a.add
-                    for c in a.cond:
-                        add |= c[3]
-                    if add & ~reached:
-                        reached |= add
+            rest: list[int] = []
+            for i in pending:
+                if reached & pres[i] == pres[i]:
+                    if adds[i] & ~reached:
+                        reached |= adds[i]
                         grow = True
-        for i in live:
-            if not fired[i]:
-                alive_a[i] = False
-                changed = True
-        if not changed:
+                else:
+                    rest.append(i)
+            pending = rest
+        for i in pending:
+            alive[i] = False
+        kill(list(pending))
+        # top-down from the top task
+        seen = [False] * (na + nt)
+        reach_m = [False] * nm
+        if alive[na]:
+            seen[na] = True
+            todo = [na]
+            while todo:
+                t = todo.pop()
+                for mi in methods_of[t - na]:
+                    if not alive_m[mi]:
+                        continue
+                    reach_m[mi] = True
+                    for s in model.methods[mi].subtasks:
+                        if not seen[s]:
+                            seen[s] = True
+                            if s >= na:
+                                todo.append(s)
+        removed = False
+        for x in range(na + nt):
+            if alive[x] and not seen[x]:
+                alive[x] = False
+                removed = True
+        for mi in range(nm):
+            if alive_m[mi] and not reach_m[mi]:
+                alive_m[mi] = False
+        if not pending and not removed:
             break
+        if not any(alive[i] for i in range(na)) and not alive[na]:
+            break
+    alive_a = alive[:na]
+    alive_t = alive[na:]
     # renumber
     amap: dict[int, int] = {}
     actions: list[GroundAction] = []

@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..diagnostics import ParseError
 from ..ast import Decomposition, Domain, Plan, PlanStep, Problem
 from ..ground import PREC_PREFIX, GroundError, GroundModel, GroundTimeout, ground
 from .result import PlanResult, PlanStats, PlanStatus
@@ -28,20 +29,12 @@ SEARCHES = ("auto", "dfs", "gbfs")
 
 
 def _load(obj: Domain | Problem | str | Path, kind: str) -> Domain | Problem:
+    """The AST of ``obj``: a node as is, else parsed from text or a path."""
     if isinstance(obj, (Domain, Problem)):
         return obj
-    from .. import parsing
+    from ..parsing import parse_domain, parse_problem
 
-    if isinstance(obj, Path):
-        text = obj.read_text(encoding="utf-8")
-        name = str(obj)
-    else:
-        text, name = obj, f"<{kind}>"
-    parser = parsing.parse_domain if kind == "domain" else parsing.parse_problem
-    try:
-        return parser(text, path=name)  # type: ignore[call-arg,no-any-return]
-    except TypeError:
-        return parser(text)  # type: ignore[no-any-return]
+    return parse_domain(obj) if kind == "domain" else parse_problem(obj)
 
 
 def plan(
@@ -74,7 +67,7 @@ def plan(
     try:
         d = _load(domain, "domain")
         p = _load(problem, "problem")
-    except Exception as exc:  # a parse error of text input
+    except (ParseError, OSError) as exc:
         return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
     assert isinstance(d, Domain) and isinstance(p, Problem)
     try:

@@ -32,11 +32,16 @@ from dataclasses import dataclass, field
 from typing import Union
 
 from ..ground import GroundModel
-from .heuristic import min_actions
+from .heuristic import StateAware, min_actions
 
 __all__ = ["Limits", "Outcome", "SearchResult", "search"]
 
 INF = float("inf")
+#: models up to this many methods plus actions get the state-aware heuristic in best-first search
+STATE_HEURISTIC_LIMIT = 4000
+#: in "auto", DFS gets at most this many expansions and this share of the time before GBFS
+DFS_BUDGET = 5000
+DFS_TIME_SHARE = 0.25
 
 
 class Outcome:
@@ -239,7 +244,7 @@ class _PO:
 
 
 def _dfs_to(
-    gen: _TO, model: GroundModel, limits: Limits, bound: int, stop_at: float
+    gen: _TO, model: GroundModel, limits: Limits, bound: int, stop_at: float, budget: int = -1
 ) -> SearchResult:
     init_ops: list[Op] = []
     root = gen.settle(model.init, (model.top,), init_ops)
@@ -259,7 +264,8 @@ def _dfs_to(
     ]
     while stack:
         limits.tick()
-        if limits.expanded & 0xFF == 0 and time.monotonic() > stop_at:
+        budget -= 1
+        if budget == 0 or (limits.expanded & 0xFF == 0 and time.monotonic() > stop_at):
             return SearchResult(Outcome.BOUNDED)
         child = next(stack[-1], None)
         if child is None:
@@ -293,6 +299,18 @@ def _sorted_successors(
     return gen.successors(state, net)
 
 
+import os
+_MODE = os.environ.get("HMODE", "0")
+
+
+def _key(h: float, n: int, c: int, j: int) -> tuple[float, int, int, int]:
+    if _MODE == "1":
+        return (h, 0, -c, j)
+    if _MODE == "2":
+        return (h, n, -c, j)
+    return (h, n, c, j)
+
+
 def _gbfs(
     model: GroundModel,
     limits: Limits,
@@ -304,6 +322,7 @@ def _gbfs(
     nodes_parent: list[int] = []
     nodes_ops: list[list[Op]] = []
     counter = itertools.count()
+    hs = StateAware(model) if len(model.methods) + len(model.actions) <= STATE_HEURISTIC_LIMIT else None
 
     def path(i: int) -> list[Op]:
         out: list[list[Op]] = []
@@ -341,13 +360,15 @@ def _gbfs(
                 if k in visited_to:
                     continue
                 visited_to.add(k)
+                hh = hs(s2, n2) if hs is not None else sum(h[t] for t in n2)
+                if hh == INF:
+                    continue
                 j = len(states)
                 states.append(s2)
                 nets_to.append(n2)
                 nodes_parent.append(i)
                 nodes_ops.append(ops)
-                hh = sum(h[t] for t in n2)
-                heapq.heappush(heap, (hh, len(n2), next(counter), j))
+                heapq.heappush(heap, _key(hh, len(n2), next(counter), j))
         return SearchResult(Outcome.UNSOLVABLE)
 
     gpo = _PO(model, h)
@@ -401,12 +422,16 @@ def _gbfs(
             if k2 in visited_po:
                 continue
             visited_po.add(k2)
+            if hs is not None:
+                cost = hs(s2, list(n2.tasks.values()))
+                if cost == INF:
+                    continue
             j = len(states)
             states.append(s2)
             nets_po.append(n2)
             nodes_parent.append(i)
             nodes_ops.append(ops)
-            heapq.heappush(heap2, (cost, len(n2.tasks), next(counter), j))
+            heapq.heappush(heap2, _key(cost, len(n2.tasks), next(counter), j))
     return SearchResult(Outcome.UNSOLVABLE, total_order=False)
 
 
@@ -431,9 +456,9 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
                 r.search = "dfs"
                 return r
             start = time.monotonic()
-            share = start + max(0.0, limits.deadline - start) * 0.5
+            share = start + max(0.0, limits.deadline - start) * DFS_TIME_SHARE
             bound = max(256, 8 * max((len(m.subtasks) for m in model.methods), default=1))
-            r = _dfs_to(gen, model, limits, bound=bound, stop_at=share)
+            r = _dfs_to(gen, model, limits, bound=bound, stop_at=share, budget=DFS_BUDGET)
             if r.outcome != Outcome.BOUNDED:
                 r.search = "dfs"
                 return r
