@@ -125,7 +125,7 @@ class KeyframeOptions:
     #: local SSIM below this marks a pixel whose structure changed
     ssim_threshold: float = 0.6
     #: a keyframe is a near-duplicate of the previous one when less than this share changed
-    duplicate_fraction: float = 0.002
+    duplicate_fraction: float = 0.0005
 
 
 # --------------------------------------------------------------------------------------------
