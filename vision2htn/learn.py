@@ -341,7 +341,7 @@ def merge(reply: Domain, pddl: Domain) -> Merged:
         tasks=reply.tasks,
         methods=reply.methods,
         actions=pddl.actions,
-        comments=reply.comments or pddl.comments,
+        comments=reply.comments,
     )
     return Merged(domain=merged, kind=kind, notes=notes)
 
@@ -617,7 +617,7 @@ def learn(
                 try:
                     transport.check_key(s)
                 except ProviderError as exc:
-                    raise LearnError(str(exc)) from exc
+                    raise LearnError(exc.message) from exc
 
         # -- inputs ---------------------------------------------------------------------------
         pddl, pddl_text, _label = _read_domain(domain)

@@ -1,0 +1,134 @@
+"""``vision2htn learn``: learn an HDDL domain from demonstrations with a model or a learner.
+
+Progress goes to stderr; the run folder (``-o``) gets ``domain.hddl``, ``run.json`` and
+``attempts/``.  Exit status: 0 a valid domain, 1 no valid domain (invalid, no HDDL, provider or
+learner error), 2 a usage or input problem (bad spec, missing key, unreadable file).
+
+Example::
+
+    vision2htn learn --domain examples/blocksworld/domain.pddl \\
+        --tasks examples/blocksworld/tasks.pddl --demos demos/ --model openai:gpt-5.4 -o runs/bw
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from ..cache import CacheMode
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--domain", required=True, metavar="D.pddl", help="the PDDL domain")
+    parser.add_argument("--tasks", metavar="T", help="annotated compound tasks (HTN-Maker style)")
+    parser.add_argument(
+        "--demos", nargs="*", default=[], metavar="DIR|VIDEO",
+        help="demonstration videos or frame folders (none: no visual input)",
+    )
+    parser.add_argument(
+        "--model", default="openai:gpt-5.4", metavar="SPEC",
+        help="openai:M, openai-responses:M, anthropic:M, gemini:M, local:M@URL, or htn-maker "
+        "(default: %(default)s)",
+    )
+    parser.add_argument("--repair-model", metavar="SPEC", help="model for repairs (default: --model)")
+    parser.add_argument("-o", "--out", required=True, metavar="OUT/", help="the run folder")
+    parser.add_argument("--example", metavar="NAME|FILE", help="few-shot example (search_and_rescue or an HDDL file)")
+    parser.add_argument("--fps", type=float, help="sample frames at this rate (default: every frame)")
+    parser.add_argument("--keyframes", action="store_true", help="one frame per still segment")
+    parser.add_argument("--max-frames", type=int, default=40, help="frame budget (default: %(default)s)")
+    parser.add_argument("--max-side", type=int, default=768, help="longest frame side in pixels (default: %(default)s)")
+    parser.add_argument("--max-repairs", type=int, default=5, help="repair rounds (default: %(default)s)")
+    parser.add_argument(
+        "--backend", action="append", dest="backends", metavar="NAME",
+        help="validators after the native one: panda, hddl-parser (repeatable)",
+    )
+    parser.add_argument("--strict", action="store_true", help="unused actions are errors")
+    parser.add_argument("--cache", metavar="FILE", help="reply cache (default: $VISION2HTN_CACHE or ~/.cache/vision2htn/replies.sqlite)")
+    parser.add_argument(
+        "--cache-mode", default="read-write", choices=[m.value for m in CacheMode],
+        help="read-write, replay (no network) or off (default: %(default)s)",
+    )
+    parser.add_argument("--prices", metavar="FILE", help="a price table overriding the shipped one")
+    parser.add_argument("--base-url", metavar="URL", help="base URL of the model's API (e.g. a proxy)")
+    parser.add_argument("--timeout", type=float, default=600.0, help="seconds per HTTP request (default: %(default)s)")
+    parser.add_argument("--max-output-tokens", type=int, default=16000, help="output-token limit (default: %(default)s)")
+    parser.add_argument("--temperature", type=float, help="sampling temperature")
+    parser.add_argument("--seed", type=int, help="sampling seed, where the API has one")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..learn import LearnError, learn
+    from ..providers import SpecError, is_provider_spec, parse_spec
+    from ..transport import PriceTable, Transport
+
+    t0 = time.perf_counter()
+
+    def progress(message: str) -> None:
+        if not args.quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
+
+    try:
+        prices = PriceTable.load(args.prices) if args.prices else None
+    except (OSError, ValueError) as exc:
+        print(f"vision2htn learn: --prices: {exc}", file=sys.stderr)
+        return 2
+    base_urls: dict[str, str] = {}
+    if args.base_url:
+        if not is_provider_spec(args.model):
+            print("vision2htn learn: --base-url needs a provider model spec", file=sys.stderr)
+            return 2
+        try:
+            base_urls[parse_spec(args.model).provider] = args.base_url
+        except SpecError as exc:
+            print(f"vision2htn learn: {exc}", file=sys.stderr)
+            return 2
+    try:
+        mode = CacheMode.parse(args.cache_mode)
+        transport = Transport(
+            cache=args.cache, cache_mode=mode, timeout=args.timeout, prices=prices, base_urls=base_urls
+        )
+    except (OSError, ValueError) as exc:
+        print(f"vision2htn learn: {exc}", file=sys.stderr)
+        return 2
+    try:
+        result = learn(
+            args.demos,
+            args.domain,
+            tasks=args.tasks,
+            example=args.example,
+            model=args.model,
+            repair_model=args.repair_model,
+            fps=args.fps,
+            keyframes=args.keyframes,
+            max_frames=args.max_frames,
+            max_side=args.max_side,
+            max_repairs=args.max_repairs,
+            backends=("native", *(args.backends or [])),
+            strict=args.strict,
+            cache_mode=mode,
+            out_dir=args.out,
+            max_output_tokens=args.max_output_tokens,
+            temperature=args.temperature,
+            seed=args.seed,
+            transport=transport,
+            progress=progress,
+        )
+    except LearnError as exc:
+        print(f"vision2htn learn: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:  # bad numeric options caught by frames (fps, max_frames, ...)
+        print(f"vision2htn learn: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        transport.close()
+    tokens = result.usage.total_tokens
+    cost = "unknown" if result.cost_usd is None else f"${result.cost_usd:.4f}"
+    print(
+        f"{result.status.value}: {len(result.attempts)} attempt(s) by {result.model}, "
+        f"{tokens if tokens is not None else 'unknown'} tokens, cost {cost}, "
+        f"{result.requests_sent} request(s) sent; run folder {args.out}",
+        file=sys.stderr,
+    )
+    return 0 if result.valid else 1
