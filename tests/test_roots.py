@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 import hddl
+from conftest import require_corpora
 from hddl.ast import Domain, Method, Subtask, Task, TaskNetwork
 from hddl.roots import root_tasks
-
-from conftest import require_corpora
 
 
 def _method(name: str, task: str, *subtasks: str) -> Method:
@@ -66,44 +66,61 @@ def test_public_api() -> None:
     assert hddl.root_tasks is root_tasks
 
 
-# expected roots per generated domain of the study (auto mode): marked where the model marked
-# them, otherwise the tasks no method uses
-_SAMPLE_ROOTS = {
-    "blocksworld_hard_openai_noTask_noExample.hddl": ["root_relocate_block", "root_clear_and_restack"],
-    "blocksworld_intermediate_gemini_withTask_noExample.hddl": ["t-Make-On-Table", "t-Make-On"],
-    "blocksworld_null_claude_noTask_noExample.hddl": ["root_build_tower_3", "root_build_tower_4"],
-    "overcooked_basic_openai_withTask_withExample.hddl": ["root-serve-dish"],
+# expected roots per generated domain of the study: marked by name (root_...), by a
+# "; ROOT TASK" comment (gemini's), and the tasks no method uses (top)
+_SAMPLE_ROOTS: dict[str, dict[str, list[str]]] = {
+    "blocksworld_hard_openai_noTask_noExample.hddl": {
+        "marked": ["root_relocate_block", "root_clear_and_restack"],
+        "top": ["root_relocate_block", "root_clear_and_restack", "put_on_block"],
+    },
+    "blocksworld_intermediate_gemini_withTask_noExample.hddl": {
+        "marked": ["t-Make-On-Table", "t-Make-On"],
+        "top": ["t-Make-On-Table", "t-Make-On"],
+    },
+    "blocksworld_null_claude_noTask_noExample.hddl": {
+        "marked": ["root_build_tower_3", "root_build_tower_4"],
+        "top": ["root_build_tower_3", "root_build_tower_4"],
+    },
+    "overcooked_basic_openai_withTask_withExample.hddl": {
+        "marked": ["root-serve-dish"],
+        "top": ["root-serve-dish", "t-get-item"],
+    },
+    "overcooked_intermediate_gemini_withTask_noExample.hddl": {
+        "marked": ["t-serve-dish"],
+        "top": ["t-serve-dish"],
+    },
+    "overcooked_null_claude_noTask_noExample.hddl": {
+        "marked": ["root_deliver_dish"],
+        "top": [
+            "root_deliver_dish",
+            "fetch_ingredient_from_pile",
+            "fetch_ingredient_from_table",
+            "pass_item_via_table",
+        ],
+    },
 }
 
 
 def _sample(name: str) -> Domain:
     root = require_corpora()
-    path = Path(root) / "vision2htn" / "outputs-sample" / name
-    return hddl.parse_domain(path.read_text(), str(path))  # type: ignore[no-any-return]
+    return hddl.parse_domain(Path(root) / "vision2htn" / "outputs-sample" / name)
 
 
 @pytest.mark.corpus
 @pytest.mark.parametrize("name", sorted(_SAMPLE_ROOTS))
-def test_sample_outputs_auto_roots(name: str) -> None:
+def test_sample_outputs_roots(name: str) -> None:
     d = _sample(name)
-    assert _names(root_tasks(d)) == _SAMPLE_ROOTS[name]
-    assert _names(root_tasks(d, "marked")) == _SAMPLE_ROOTS[name]
+    expected = _SAMPLE_ROOTS[name]
+    assert _names(root_tasks(d, "marked")) == expected["marked"]
+    assert _names(root_tasks(d, "top")) == expected["top"]
+    assert _names(root_tasks(d)) == expected["marked"]
+    assert _names(root_tasks(d, "all")) == [t.name for t in d.tasks]
 
 
 @pytest.mark.corpus
-@pytest.mark.parametrize(
-    "name",
-    [
-        "overcooked_intermediate_gemini_withTask_noExample.hddl",
-        "overcooked_null_claude_noTask_noExample.hddl",
-    ],
-)
-def test_sample_outputs_modes_are_consistent(name: str) -> None:
-    d = _sample(name)
-    all_ = root_tasks(d, "all")
-    assert _names(all_) == [t.name for t in d.tasks]
-    marked, top = root_tasks(d, "marked"), root_tasks(d, "top")
-    expected = marked or top or all_
-    assert root_tasks(d, "auto") == expected
-    used = {s.task.casefold() for m in d.methods for s in m.subtasks}
-    assert all(t.name.casefold() not in used for t in top)
+def test_sample_outputs_without_marks_fall_back_to_top() -> None:
+    # the same domain with its root marks taken away: auto then means top
+    d = _sample("overcooked_intermediate_gemini_withTask_noExample.hddl")
+    unmarked = replace(d, tasks=tuple(replace(t, comments=()) for t in d.tasks))
+    assert root_tasks(unmarked, "marked") == []
+    assert _names(root_tasks(unmarked)) == ["t-serve-dish"]

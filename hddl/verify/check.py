@@ -561,7 +561,7 @@ class _Checker:
             self.error("H919", "the plan has a 'root' line but the problem has no initial task network (:htn)", span)
             return _Applied(None, None, TaskNetwork(), (), {}, children=known)
         app = _Applied(None, None, htn.network, htn.parameters, {}, children=known)
-        self._match(app, "the root line", span, ())
+        self._match(app, "the root line (initial task network)", span, (), code="H919")
         if app.assignment:
             self._check_constraints(app, "the root line", span, ())
         return app
@@ -677,12 +677,14 @@ class _Checker:
                 return a, b
         return None
 
-    def _match(self, app: _Applied, what: str, span: Span | None, related: tuple[Related, ...]) -> None:
+    def _match(
+        self, app: _Applied, what: str, span: Span | None, related: tuple[Related, ...], code: str = "H915"
+    ) -> None:
         subs = app.network.subtasks
         children = app.children
         if len(subs) != len(children):
             self.error(
-                "H915",
+                code,
                 f"{what}: {len(subs)} subtask(s) {_list_subtasks(subs)} but {len(children)} child id(s) "
                 f"{_list_ids(children)}",
                 span,
@@ -699,7 +701,7 @@ class _Checker:
             if n + 1 >= _MAX_MATCHINGS:
                 break
         if first_found is None:
-            self.error("H915", f"{what}: {self._unmatched_reason(app)}", span, related=related)
+            self.error(code, f"{what}: {self._unmatched_reason(app)}", span, related=related)
             return
         assign, binding = first_found
         app.assignment, app.binding = assign, binding
@@ -852,6 +854,9 @@ class _Checker:
         known = len(self.states) - 1
         if lo > known:
             return lo  # the simulation stopped before this point (reported as H923)
+        if lo > hi:
+            # only when an ordering is violated, which is reported as H920 already
+            return lo
         free = sorted(
             (p for p in method.parameters if key(p.name) not in app.binding and key(p.name) in _formula_vars(pre, set())),
             key=lambda p: p.name,
@@ -867,9 +872,7 @@ class _Checker:
         if hi > known:
             return lo  # it may hold in a state that was not simulated
         related = self._decl(pre.span or method.span, f"precondition of method '{method.name}'")
-        if lo > hi:
-            where = "no state (the steps ordered before it come after its first step)"
-        elif lo == hi:
+        if lo == hi:
             where = f"the state {self._where(lo)}"
         else:
             where = f"any state from {self._where(lo)} to {self._where(hi)}"
