@@ -244,6 +244,10 @@ class _Deadline:
         if self.count & 0x3FF == 0 and time.monotonic() > self.deadline:
             raise GroundTimeout
 
+    def check(self) -> None:
+        if time.monotonic() > self.deadline:
+            raise GroundTimeout
+
 
 class _Grounder:
     def __init__(self, domain: ast.Domain, problem: ast.Problem, deadline: float) -> None:
@@ -902,6 +906,7 @@ def ground(
             break
         changed_preds = new_preds
     t_reach = time.monotonic()
+    g.clock.check()
 
     inst = _Instantiator(g, facts)
 
@@ -939,6 +944,7 @@ def ground(
             )
             rel.add(b)
     t_actions = time.monotonic()
+    g.clock.check()
 
     # ---- methods, bottom-up to a fixpoint over compound tasks
     top_method = ast.Method(
@@ -1073,6 +1079,7 @@ def ground(
             continue
         raw_methods.append((top_li, b, True))
     t_methods = time.monotonic()
+    g.clock.check()
 
     # ---- build ground methods with ids
     n_act_base = len(actions)

@@ -444,6 +444,8 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
     if not model.goal_possible or h[model.top] == INF:
         return SearchResult(Outcome.UNSOLVABLE, total_order=model.total_order)
     to = model.total_order
+    if time.monotonic() > limits.deadline:
+        return SearchResult(Outcome.TIMEOUT, total_order=to, search=strategy)
     try:
         if strategy == "gbfs":
             r = _gbfs(model, limits, to, h)
