@@ -202,6 +202,10 @@ class _Checker:
         self._first: dict[int, int | None] = {}
         self._last: dict[int, int | None] = {}
         self._closures: dict[int, tuple[set[tuple[int, int]], bool]] = {}
+        # name lookups by case-folded name (first declaration wins, as in Domain.action)
+        self._actions = {key(a.name): a for a in reversed(domain.actions)}
+        self._tasks = {key(t.name): t for t in reversed(domain.tasks)}
+        self._methods = {key(m.name): m for m in reversed(domain.methods)}
 
     # ------------------------------------------------------------------ helpers
 
@@ -254,11 +258,11 @@ class _Checker:
         state = world.initial_state()
         self.states = [state]
         for i, step in enumerate(self.plan.steps):
-            action = self.domain.action(step.name)
+            action = self._actions.get(key(step.name))
             where = f"step {step.id} ({' '.join([step.name, *step.args])})"
             if action is None:
                 hint = None
-                if self.domain.task(step.name) is not None:
+                if key(step.name) in self._tasks:
                     hint = f"'{step.name}' is a compound task; primitive lines must name actions"
                 self.error("H901", f"{where}: the domain has no action '{step.name}'", step.span, hint=hint)
                 self._stopped(i)
@@ -475,14 +479,14 @@ class _Checker:
         children = self._children_of(d)
         fail = _Applied(node, None, TaskNetwork(), (), {}, children=children)
         domain = self.domain
-        task = domain.task(d.task)
+        task = self._tasks.get(key(d.task))
         if task is None:
-            if domain.action(d.task) is not None:
+            if key(d.task) in self._actions:
                 self.error("H911", f"{node.describe()}: '{d.task}' is a primitive action; only compound tasks are decomposed", d.span)
             else:
                 self.error("H911", f"{node.describe()}: the domain has no compound task '{d.task}'", d.span)
             return fail
-        method = domain.method(d.method)
+        method = self._methods.get(key(d.method))
         if method is None:
             names = [m.name for m in domain.methods_for(task)]
             hint = f"methods of '{task.name}': {', '.join(names)}" if names else None
@@ -644,7 +648,7 @@ class _Checker:
         node = self.nodes[child]
         if key(sub.task) != key(node.name) or len(sub.args) != len(node.args):
             return False
-        return node.primitive == (self.domain.action(sub.task) is not None)
+        return node.primitive == (key(sub.task) in self._actions)
 
     def _matchings(self, app: _Applied) -> Iterator[tuple[dict[int, int], dict[str, str]]]:
         subs = app.network.subtasks
