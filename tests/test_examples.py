@@ -174,6 +174,8 @@ def test_problem_solved_with_reference_domain(example: str, level: str, path: Pa
         domain, _problem(path), tasks=_tasks(folder / "tasks.pddl"), roots="auto"
     )
     assert problem.htn is not None and problem.htn.network.subtasks
+    # the written problem (what PANDA would read) is valid HDDL for the reference domain
+    _assert_clean(hddl.validate(domain, hddl.parse_problem(hddl.dumps(problem))), str(path))
     _solve_and_verify(domain, problem, f"{example}/{level}/{path.name}")
 
 
