@@ -12,11 +12,12 @@ yields the same nodes as the grammar (a test proves it) several times faster.
 from __future__ import annotations
 
 import difflib
+import gc
 import importlib.resources
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from lark import Lark
 from lark.exceptions import UnexpectedInput, UnexpectedToken
@@ -354,7 +355,7 @@ class _Reader:
         attach_comments(
             node, self.tokens.comments, self.source, head.span.end, self.last_form_end or head.span.end
         )
-        return node
+        return cast("A.Domain | A.Problem | A.TaskAnnotations", node)
 
     def read_forms(self, kind: str, i: int, head: Section) -> tuple[list[Section], int]:
         """Split the body into top-level forms and parse each; the index of define's ')'."""
@@ -600,12 +601,21 @@ def attach_comments(
 def parse_source(source: Source, kind: str | None = None, *, use_fast: bool = True) -> Parsed:
     """Parse a whole source; never raises on bad input."""
     lark, builder = lark_parser()
-    tokens = tokenize(source.text)
     diagnostics: list[Diagnostic] = []
-    with _LOCK:
-        builder.begin(source, diagnostics)
-        reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast)
-        node = reader.read(kind)
+    # Building an AST allocates hundreds of thousands of small objects and no cycles; the
+    # cyclic garbage collector would rescan them again and again (40% of the time on big
+    # problems), so it is paused while parsing.
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        tokens = tokenize(source.text)
+        with _LOCK:
+            builder.begin(source, diagnostics)
+            reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast)
+            node = reader.read(kind)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     report = Report(diagnostics, {source.path or "<string>": source})
     return Parsed(node, report, source)
 

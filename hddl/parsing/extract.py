@@ -50,12 +50,11 @@ def find_blocks(text: str) -> list[tuple[int, int]]:
             if depth > 0:  # a comment inside HDDL: skip to the end of the line
                 nl = text.find("\n", p)
                 i = n if nl < 0 else nl
-        elif c == '"':
-            if depth == 0:  # a quoted string in the prose, on one line
-                end = text.find('"', p + 1)
-                nl = text.find("\n", p + 1)
-                if end >= 0 and (nl < 0 or end < nl):
-                    i = end + 1
+        elif c == '"' and depth == 0:  # a quoted string in the prose, on one line
+            end = text.find('"', p + 1)
+            nl = text.find("\n", p + 1)
+            if end >= 0 and (nl < 0 or end < nl):
+                i = end + 1
     if depth > 0:
         blocks.append((start, n))
     return blocks

@@ -12,15 +12,18 @@ spans included, over the corpus.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from typing import TYPE_CHECKING, Any
 
 from .. import ast as A
-from .transform import Section, _make_spanner
+from .transform import Section, _make_spanner, new_span
 
 if TYPE_CHECKING:  # pragma: no cover
     from .core import _Reader
 
 __all__ = ["try_form"]
+
+_INF = 1 << 62  # past any offset
 
 #: base token types that the grammar reads as a name where a name is expected
 _NAMEISH_EXTRA = frozenset({"NUMBER"})
@@ -50,10 +53,17 @@ def _init(reader: _Reader, i: int, j: int) -> Section | None:
     values = toks.values
     starts = toks.starts
     lexer, nameish = _classes(reader)
-    base = lexer.base_type
+    base_type = lexer.base_type
     cache = lexer.type_cache
-    span = _make_spanner(reader.source)
+    path = reader.source.path
+    ls = reader.source._line_starts
+    nls = len(ls)
+    mk = new_span
     Atom, Const, Var = A.Atom, A.Const, A.Var
+    # the line of the current token, advanced as the tokens go (they are in text order)
+    li = bisect_right(ls, starts[i])
+    base = ls[li - 1]
+    nxt = ls[li] if li < nls else _INF
     atoms: list[Any] = []
     k = i + 2
     end = j - 1
@@ -61,28 +71,42 @@ def _init(reader: _Reader, i: int, j: int) -> Section | None:
         if values[k] != "(":
             return None
         p = values[k + 1] if k + 1 < end else ")"
-        pt = cache.get(p) or base(p)
+        pt = cache.get(p) or base_type(p)
         if pt not in nameish:
             return None
+        s0 = starts[k]
+        while s0 >= nxt:
+            li += 1
+            base = nxt
+            nxt = ls[li] if li < nls else _INF
+        l0 = li
+        c0 = s0 - base + 1
         m = k + 2
         args: list[Any] = []
         while m < end:
             v = values[m]
+            s = starts[m]
+            while s >= nxt:
+                li += 1
+                base = nxt
+                nxt = ls[li] if li < nls else _INF
             if v == ")":
                 break
-            t = cache.get(v) or base(v)
-            s = starts[m]
+            t = cache.get(v) or base_type(v)
+            e = s + len(v)
             if t in nameish:
-                args.append(Const(v, span(s, s + len(v))))
+                args.append(Const(v, mk(path, li, s - base + 1, li, e - base + 1, s, e)))
             elif t == "VAR":
-                args.append(Var(v, span(s, s + len(v))))
+                args.append(Var(v, mk(path, li, s - base + 1, li, e - base + 1, s, e)))
             else:
                 return None
             m += 1
         else:
             return None
-        atoms.append(Atom(p, tuple(args), span(starts[k], starts[m] + 1)))
+        e = starts[m] + 1
+        atoms.append(Atom(p, tuple(args), mk(path, l0, c0, li, e - base + 1, s0, e)))
         k = m + 1
+    span = _make_spanner(reader.source)
     s0 = starts[i]
     kw = starts[i + 1]
     return Section(

@@ -14,9 +14,12 @@ from __future__ import annotations
 
 import difflib
 import re
+from bisect import bisect_left
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from itertools import accumulate
+from operator import sub
+from typing import Any, cast
 
 from lark.lexer import Lexer, LexerState
 
@@ -24,6 +27,8 @@ __all__ = ["TOKEN_RE", "Block", "Tok", "TokenLexer", "Tokens", "tokenize"]
 
 #: words, parentheses and comments; whitespace is skipped by ``finditer``
 TOKEN_RE = re.compile(r"[()]|;[^\n]*|[^\s();]+")
+_PIECE_RE = re.compile(r"\s*(?:[()]|;[^\n]*|[^\s();]+)")
+_COMMENT_RE = re.compile(r";[^\n]*")
 _NUMBER_RE = re.compile(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?\Z")
 
 
@@ -61,19 +66,33 @@ class Tokens:
 
 
 def tokenize(text: str) -> Tokens:
-    """Split ``text`` into tokens (values and offsets) and comments."""
-    values: list[str] = []
-    starts: list[int] = []
+    """Split ``text`` into tokens (values and offsets) and comments.
+
+    The per-token work runs in C: one ``findall`` of "whitespace + token" pieces, their end
+    offsets by ``accumulate``, the tokens by ``str.lstrip``.
+    """
+    pieces = _PIECE_RE.findall(text)
+    ends = list(accumulate(map(len, pieces)))
+    values = list(map(str.lstrip, pieces))
+    starts = list(map(sub, ends, map(len, values)))
     comments: list[tuple[int, str]] = []
-    vappend = values.append
-    sappend = starts.append
-    for m in TOKEN_RE.finditer(text):
-        v = m.group()
-        if v[0] == ";":
-            comments.append((m.start(), v))
-        else:
-            vappend(v)
-            sappend(m.start())
+    if ";" in text:
+        keep_v: list[str] = []
+        keep_s: list[int] = []
+        last = 0
+        for m in _COMMENT_RE.finditer(text):
+            k = bisect_left(starts, m.start(), last)
+            if k < len(starts) and starts[k] == m.start():
+                keep_v.extend(values[last:k])
+                keep_s.extend(starts[last:k])
+                comments.append((m.start(), values[k]))
+                last = k + 1
+        if comments:
+            keep_v.extend(values[last:])
+            keep_s.extend(starts[last:])
+            values, starts = keep_v, keep_s
+    # whitespace after the last token is matched by no piece; a lone trailing piece of pure
+    # whitespace cannot occur (every piece ends with a token)
     return Tokens(values, starts, comments)
 
 
@@ -130,8 +149,8 @@ class TokenLexer(Lexer):
                 self.type_cache[v] = t
         return t
 
-    def lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Tok]:
-        block: Block = lexer_state.text
+    def lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Any]:
+        block = cast(Block, lexer_state.text)
         toks = block.tokens
         values = toks.values
         starts = toks.starts

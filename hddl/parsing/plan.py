@@ -22,7 +22,7 @@ from pathlib import Path
 from .. import ast as A
 from .. import codes
 from ..diagnostics import Diagnostic, ParseError, Report, Severity
-from ..source import Source
+from ..source import Source, Span
 
 __all__ = ["load_plan", "parse_plan"]
 
@@ -58,7 +58,7 @@ def load_plan(text_or_path: str | os.PathLike[str] | Source) -> tuple[A.Plan | N
         offsets.append(pos)
         pos += len(line) + 1
 
-    def span_at(ln: int, col: int, width: int) -> codes.Span:
+    def span_at(ln: int, col: int, width: int) -> Span:
         start = offsets[ln] + col
         return src.span(start, start + max(width, 0))
 
@@ -70,7 +70,7 @@ def load_plan(text_or_path: str | os.PathLike[str] | Source) -> tuple[A.Plan | N
     steps: list[A.PlanStep] = []
     decomps: list[A.Decomposition] = []
     roots: list[int] = []
-    seen: dict[int, codes.Span] = {}
+    seen: dict[int, Span] = {}
     closed = False
     first_offset = offsets[begin]
     last_end = first_offset + len(lines[begin])

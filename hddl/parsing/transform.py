@@ -35,18 +35,41 @@ class Section:
     keyword: Span | None = None
 
 
+_new = object.__new__
+_SET = tuple(Span.__dict__[f].__set__ for f in ("file", "line", "column", "end_line", "end_column", "start", "end"))
+
+
+def new_span(file: str | None, line: int, column: int, end_line: int, end_column: int,
+             start: int, end: int) -> Span:
+    """``Span(...)`` without the frozen dataclass ``__init__`` (7 ``object.__setattr__`` calls
+    by name): the slots are written through their descriptors, about twice as fast.  The
+    parser builds a span per token, so this matters; the result is an ordinary ``Span``."""
+    o: Span = _new(Span)
+    sf, sl, sc, sel, sec, ss, se = _SET
+    sf(o, file)
+    sl(o, line)
+    sc(o, column)
+    sel(o, end_line)
+    sec(o, end_column)
+    ss(o, start)
+    se(o, end)
+    return o
+
+
 def _make_spanner(source: Source) -> Callable[[int, int], Span]:
     line_starts = source._line_starts
     path = source.path
     n = len(line_starts)
+    mk = new_span
 
     def span(a: int, b: int) -> Span:
         la = bisect_right(line_starts, a)
-        if b <= a or (la < n and b < line_starts[la]) or la == n:
+        if la == n or b < line_starts[la]:
             # the common case: the region ends on the line it starts on
-            return Span(path, la, a - line_starts[la - 1] + 1, la, b - line_starts[la - 1] + 1, a, b)
+            base = line_starts[la - 1]
+            return mk(path, la, a - base + 1, la, b - base + 1, a, b)
         lb = bisect_right(line_starts, b)
-        return Span(path, la, a - line_starts[la - 1] + 1, lb, b - line_starts[lb - 1] + 1, a, b)
+        return mk(path, la, a - line_starts[la - 1] + 1, lb, b - line_starts[lb - 1] + 1, a, b)
 
     return span
 
