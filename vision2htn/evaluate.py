@@ -24,7 +24,6 @@ import contextlib
 import enum
 import hashlib
 import importlib
-import inspect
 import json
 import multiprocessing
 import os
@@ -42,6 +41,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 import hddl
+from hddl.goals import GoalProblemError, build_goal_problem
 
 from .config import LEVELS
 
@@ -364,6 +364,9 @@ class _Job:
     digest: str
     tasks_text: str | None
     tasks_file: str | None
+    #: the PDDL domain the problems were written for: decides whether a problem is flawed
+    pddl_text: str | None
+    pddl_file: str | None
     roots: str
     planner: str
     timeout: float
@@ -377,39 +380,18 @@ _CACHE: dict[tuple[str, str], Any] = {}
 
 
 def _parse_cached(kind: str, text: str, file: str | None) -> Any:
+    """Parse once per worker process (a worker solves many problems of the same domain)."""
     k = (kind, hashlib.sha256(f"{file}\0{text}".encode()).hexdigest())
     if k not in _CACHE:
         if len(_CACHE) > 64:
             _CACHE.clear()
-        fn = hddl.parse_domain if kind == "domain" else hddl.parse_tasks
-        _CACHE[k] = _call_parse(fn, text, file)
+        fn = {"domain": hddl.parse_domain, "tasks": hddl.parse_tasks}[kind]
+        _CACHE[k] = fn(text, filename=file)
     return _CACHE[k]
-
-
-def _call_parse(fn: Callable[..., Any], text: str, file: str | None) -> Any:
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):  # pragma: no cover
-        params = {}  # type: ignore[assignment]
-    for name in ("path", "file", "filename"):
-        if name in params:
-            return fn(text, **{name: file})
-    return fn(text)
 
 
 def _records(diags: Iterable[hddl.Diagnostic]) -> list[DiagnosticRecord]:
     return [DiagnosticRecord.of(d) for d in diags]
-
-
-def _goal_error_diagnostics(exc: BaseException) -> list[hddl.Diagnostic] | None:
-    """The diagnostics carried by a goal-problem exception (``None``: not such an exception)."""
-    diags = getattr(exc, "diagnostics", None)
-    if diags is None:
-        report = getattr(exc, "report", None)
-        diags = getattr(report, "diagnostics", None)
-    if diags is None:
-        return None
-    return [d for d in diags if isinstance(d, hddl.Diagnostic)]
 
 
 def _result(job: _Job, status: ProblemStatus, start: float, **kw: Any) -> ProblemResult:
@@ -418,8 +400,32 @@ def _result(job: _Job, status: ProblemStatus, start: float, **kw: Any) -> Proble
                          key=job.key, **kw)
 
 
-def _build_goal_problem(job: _Job, domain: Any, problem: Any, tasks: Any) -> Any:
-    return hddl.goal_problem(domain, problem, tasks=tasks, roots=job.roots)
+def _build_goal_problem(job: _Job, domain: Any, problem: Any, tasks: Any) -> tuple[Any, Any]:
+    g = build_goal_problem(domain, problem, tasks=tasks, roots=job.roots)
+    return g.domain, g.problem
+
+
+def _problem_flaws(job: _Job, problem: Any) -> list[hddl.Diagnostic] | None:
+    """The flaws of the problem against the PDDL domain (``None``: no PDDL domain given)."""
+    if job.pddl_text is None:
+        return None
+    try:
+        pddl = _parse_cached("domain", job.pddl_text, job.pddl_file)
+    except hddl.ParseError:
+        return None
+    try:
+        build_goal_problem(pddl, problem, roots="all")
+    except GoalProblemError as exc:
+        return [d for d in exc.diagnostics
+                if d.severity is hddl.Severity.ERROR and d.code in _PROBLEM_CODES]
+    return []
+
+
+def _sound_against_pddl(job: _Job, problem: Any) -> bool:
+    """True when the PDDL domain is given and the problem has no flaw against it: then what the
+    goal problem found wrong is the generated domain's fault (e.g. a predicate it dropped)."""
+    flaws = _problem_flaws(job, problem)
+    return flaws is not None and not flaws
 
 
 def _run_planner(job: _Job, domain: Any, problem: Any) -> hddl.PlanResult:
@@ -430,17 +436,6 @@ def _run_planner(job: _Job, domain: Any, problem: Any) -> hddl.PlanResult:
     if job.memory_mb is not None:
         kwargs["memory_mb"] = job.memory_mb
     return hddl.plan(domain, problem, **kwargs)
-
-
-def _split_goal(goal: Any, domain: Any) -> tuple[Any, Any]:
-    """``goal_problem`` returns a problem, or ``(domain, problem)`` when it extends the domain."""
-    if isinstance(goal, tuple) and len(goal) == 2:
-        return goal[0], goal[1]
-    d = getattr(goal, "domain", None)
-    p = getattr(goal, "problem", None)
-    if isinstance(d, hddl.Domain) and isinstance(p, hddl.Problem):
-        return d, p
-    return domain, goal
 
 
 def _solve(job: _Job) -> ProblemResult:
@@ -471,32 +466,32 @@ def _solve_inner(job: _Job, start: float) -> ProblemResult:
         return _result(job, ProblemStatus.FLAWED_PROBLEM, start,
                        message=f"{path}: cannot read: {exc.strerror or exc}")
     try:
-        problem = _call_parse(hddl.parse_problem, text, str(path))
+        problem = hddl.parse_problem(text, filename=str(path))
     except hddl.ParseError as exc:
         return _result(job, ProblemStatus.FLAWED_PROBLEM, start,
                        message=f"{path}: does not parse", diagnostics=_records(exc.diagnostics))
     if domain is None:
+        flaws = _problem_flaws(job, problem)
+        if flaws:
+            return _result(job, ProblemStatus.FLAWED_PROBLEM, start, message=str(flaws[0]),
+                           diagnostics=_records(flaws))
         return _result(job, ProblemStatus.INVALID_DOMAIN, start,
                        message="the domain does not parse")
     try:
-        goal = _build_goal_problem(job, domain, problem, tasks)
-    except Exception as exc:
-        diags = _goal_error_diagnostics(exc)
-        if diags is None:
-            raise
+        gdomain, gproblem = _build_goal_problem(job, domain, problem, tasks)
+    except GoalProblemError as exc:
+        diags = list(exc.diagnostics)
         errors = [d for d in diags if d.severity is hddl.Severity.ERROR] or diags
-        if any(d.code in _PROBLEM_CODES for d in errors):
-            first = next(d for d in errors if d.code in _PROBLEM_CODES)
-            return _result(job, ProblemStatus.FLAWED_PROBLEM, start, message=str(first),
+        blame = [d for d in errors if d.code in _PROBLEM_CODES]
+        if blame and not _sound_against_pddl(job, problem):
+            return _result(job, ProblemStatus.FLAWED_PROBLEM, start, message=str(blame[0]),
                            diagnostics=_records(diags))
         msg = str(errors[0]) if errors else str(exc)
-        status = ProblemStatus.INVALID_DOMAIN if job.check_only or errors else ProblemStatus.ERROR
-        return _result(job, status, start, message=f"no goal problem: {msg}",
-                       diagnostics=_records(diags))
+        return _result(job, ProblemStatus.INVALID_DOMAIN, start,
+                       message=f"no goal problem: {msg}", diagnostics=_records(diags))
     if job.check_only:
         return _result(job, ProblemStatus.INVALID_DOMAIN, start,
                        message="the domain is invalid; not planned")
-    gdomain, gproblem = _split_goal(goal, domain)
     res = _run_planner(job, gdomain, gproblem)
     stats = res.stats.to_dict()
     ptime = float(res.stats.time_total) or 0.0
@@ -521,6 +516,26 @@ def _solve_inner(job: _Job, start: float) -> ProblemResult:
 
 # ----------------------------------------------------------------------------------------------
 # running jobs in processes
+
+
+def _ping() -> int:
+    return os.getpid()
+
+
+def _start_pool(n: int, ctx: Any) -> ProcessPoolExecutor:
+    """A pool whose workers are known to start (a worker that cannot start breaks the pool at
+    once, and retrying would only repeat that)."""
+    executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+    try:
+        executor.submit(_ping).result(timeout=120)
+    except Exception as exc:
+        _kill_workers(executor)
+        raise EvaluationError(
+            "the planner worker processes could not start "
+            f"({type(exc).__name__}: {exc}); a script that calls evaluate() must do so under "
+            "`if __name__ == \"__main__\":`, because workers are started with 'spawn'"
+        ) from None
+    return executor
 
 
 def _kill_workers(executor: ProcessPoolExecutor) -> None:
@@ -556,7 +571,7 @@ def _run_jobs(jobs: Sequence[_Job], workers: int,
     try:
         while pending or inflight:
             if executor is None:
-                executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+                executor = _start_pool(n, ctx)
             while pending and len(inflight) < n:
                 job = pending.popleft()
                 inflight[executor.submit(_solve, job)] = (job, time.monotonic())
@@ -624,7 +639,7 @@ def _read(path: Path, what: str) -> str:
 def _summarize_domain(text: str, file: str | None, digest: str, roots: str,
                       ) -> tuple[DomainSummary, Any]:
     try:
-        domain = _call_parse(hddl.parse_domain, text, file)
+        domain = hddl.parse_domain(text, filename=file)
     except hddl.ParseError as exc:
         recs = _records(exc.diagnostics)
         return DomainSummary(name=None, file=file, digest=digest, parsed=False, valid=False,
@@ -657,7 +672,8 @@ class _Prepared:
     reused: dict[tuple[str, str], ProblemResult]
 
 
-def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any, roots: str,
+def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
+             pddl_domain: str | Path | None, roots: str,
              planner: str, timeout: float, memory_mb: int | None, plan_invalid: bool,
              out: Path | None, first_index: int = 0) -> _Prepared:
     if planner not in ("embedded", "panda"):
@@ -674,15 +690,17 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
     elif tasks is not None:
         tasks_file = str(tasks)
         tasks_text = _read(Path(tasks), "tasks")
+    pddl_text = _read(Path(pddl_domain), "PDDL domain") if pddl_domain is not None else None
+    pddl_file = str(pddl_domain) if pddl_domain is not None else None
     digest = _digest(text)
     summary, _ast = _summarize_domain(text, file, digest, roots)
     if tasks_text is not None:
         try:
-            _call_parse(hddl.parse_tasks, tasks_text, tasks_file)
+            hddl.parse_tasks(tasks_text, filename=tasks_file)
         except hddl.ParseError as exc:
             summary.diagnostics.extend(_records(exc.diagnostics))
     sets = problem_files(problem_sets)
-    key = _digest(digest, tasks_text, roots, planner, repr(float(timeout)))
+    key = _digest(digest, tasks_text, pddl_text, roots, planner, repr(float(timeout)))
     reused: dict[tuple[str, str], ProblemResult] = {}
     if out is not None:
         for rec in read_jsonl(out):
@@ -702,7 +720,8 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
                 continue
             jobs.append(_Job(index=first_index + len(jobs), level=level, problem=str(f),
                              domain_text=text, domain_file=file, digest=digest,
-                             tasks_text=tasks_text, tasks_file=tasks_file, roots=roots,
+                             tasks_text=tasks_text, tasks_file=tasks_file,
+                             pddl_text=pddl_text, pddl_file=pddl_file, roots=roots,
                              planner=planner, timeout=float(timeout), memory_mb=memory_mb,
                              check_only=check_only, key=key))
     return _Prepared(summary, jobs, order, planner, float(timeout), roots, out, reused)
@@ -755,6 +774,7 @@ def evaluate(
     timeout: float = 60,
     jobs: int | None = None,
     out: str | Path | None = None,
+    pddl_domain: str | Path | None = None,
     memory_mb: int | None = None,
     plan_invalid: bool = False,
     on_result: Callable[[ProblemResult], None] | None = None,
@@ -768,13 +788,18 @@ def evaluate(
     appended as it completes, results already in it (same domain text and settings) are
     reused, and at the end it holds every result in order.  ``plan_invalid`` plans even when
     validation finds errors (the default records INVALID_DOMAIN without planning).
+    ``pddl_domain``, the PDDL domain the problems were written for, decides whether a problem
+    is flawed: without it, any problem the goal-problem construction rejects as flawed
+    (undeclared object, malformed goal, unknown predicate) is not counted; with it, a problem
+    that is sound for the PDDL domain but not for the generated one counts against the latter.
 
     >>> ev = evaluate("d.hddl", "problems/", jobs=2, out="eval.jsonl")  # doctest: +SKIP
     >>> print(ev.table())  # doctest: +SKIP
     """
     start = time.perf_counter()
     out_path = Path(out) if out is not None else None
-    prep = _prepare(domain, problem_sets, tasks=tasks, roots=roots, planner=planner,
+    prep = _prepare(domain, problem_sets, tasks=tasks, pddl_domain=pddl_domain, roots=roots,
+                    planner=planner,
                     timeout=timeout, memory_mb=memory_mb, plan_invalid=plan_invalid, out=out_path)
 
     def done(_job: _Job, res: ProblemResult) -> None:
@@ -795,6 +820,7 @@ class EvalSpec:
     problem_sets: Any
     tasks: str | Path | hddl.TaskAnnotations | None = None
     out: Path | None = None
+    pddl_domain: str | Path | None = None
 
 
 def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
@@ -809,7 +835,8 @@ def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
     owner: dict[int, int] = {}
     all_jobs: list[_Job] = []
     for i, spec in enumerate(specs):
-        prep = _prepare(spec.domain, spec.problem_sets, tasks=spec.tasks, roots=roots,
+        prep = _prepare(spec.domain, spec.problem_sets, tasks=spec.tasks,
+                        pddl_domain=spec.pddl_domain, roots=roots,
                         planner=planner, timeout=timeout, memory_mb=memory_mb,
                         plan_invalid=plan_invalid, out=spec.out, first_index=len(all_jobs))
         preps.append(prep)
