@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import pytest
@@ -343,3 +344,53 @@ def test_mutated_reference_plans_are_rejected(plan_name: str, old: str, new: str
     found = [d for d in report.errors if d.code == code]
     assert found, report.to_text()
     assert found[0].span is not None
+
+
+# ---------------------------------------------------------------------------- planner output
+
+_IPC_PAIRS = [
+    ("partial-order/Transport", "domain.hddl", "pfile01.hddl"),
+    ("partial-order/Satellite", "domain.hddl", "2obs-1sat-1mod.hddl"),
+    ("partial-order/UM-Translog", "domain.hddl", "02-A-Airplane.hddl"),
+    ("total-order/Depots", "domain.hddl", "p01.hddl"),
+]
+
+
+def _ipc(folder: str, domain: str, problem: str) -> tuple[hddl.Domain, hddl.Problem]:
+    base = require_corpora() / "ipc2020" / folder
+    return hddl.parse_domain(base / domain), hddl.parse_problem(base / problem)
+
+
+@pytest.mark.corpus
+@pytest.mark.parametrize(("folder", "domain", "problem"), _IPC_PAIRS, ids=[f"{p[0]}/{p[2]}" for p in _IPC_PAIRS])
+def test_planner_plans_verify_and_their_mutations_do_not(folder: str, domain: str, problem: str) -> None:
+    d, p = _ipc(folder, domain, problem)
+    result = hddl.plan(d, p, timeout=30)
+    assert result.plan is not None, result.message
+    text = hddl.write_plan(result.plan)
+    assert hddl.verify(d, p, text).ok
+    lines = text.split("\n")
+    steps = [i for i, x in enumerate(lines) if x and x[0].isdigit() and "->" not in x]
+    # swapping two consecutive steps with different actions breaks executability or an ordering
+    swaps = 0
+    for a, b in itertools.pairwise(steps):
+        if lines[a].split()[1:] == lines[b].split()[1:]:
+            continue
+        mutated = list(lines)
+        mutated[a], mutated[b] = mutated[b], mutated[a]
+        report = hddl.verify(d, p, "\n".join(mutated))
+        if report.ok:
+            continue  # independent steps of a partial order may be swapped
+        assert {"H905", "H920", "H906", "H921"} & set(report.codes()), report.to_text()
+        assert all(x.span is not None for x in report.errors)
+        swaps += 1
+    assert swaps >= 1
+    # a wrong method name on the first decomposition line
+    first = next(i for i, x in enumerate(lines) if "->" in x)
+    head, _, rest = lines[first].partition("->")
+    words = rest.split()
+    mutated = list(lines)
+    mutated[first] = f"{head}-> {words[0]}-wrong {' '.join(words[1:])}"
+    report = hddl.verify(d, p, "\n".join(mutated))
+    assert [x.code for x in report.errors] == ["H910"]
+    assert report.errors[0].span is not None and report.errors[0].span.line == first + 1
