@@ -97,3 +97,32 @@ def test_missing_learner_module_is_a_clear_error(monkeypatch: pytest.MonkeyPatch
         learn([], BW / "domain.pddl", model="ghost", cache_mode="off")
     with pytest.raises(LearnerNotAvailable, match="known learners"):
         get_learner("nobody")
+
+
+def test_learner_options_from_the_command_line(toy: ToyLearner, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from vision2htn.cli import main
+
+    rc = main(["learn", "--domain", str(BW / "domain.pddl"), "--model", "toy", "-o", str(tmp_path / "o"),
+               "--cache-mode", "off", "--learner-option", "perceive=false", "--learner-option", "note=x y"])
+    assert rc == 0, capsys.readouterr().err
+    assert toy.calls[-1][3] == {"perceive": False, "note": "x y"}
+    assert main(["learn", "--domain", str(BW / "domain.pddl"), "--model", "toy", "-o", str(tmp_path / "o"),
+                 "--learner-option", "novalue"]) == 2
+
+
+PLAN = [("unstack", ["C", "B"]), ("putdown", ["C"]), ("unstack", ["B", "A"]), ("stack", ["B", "C"]),
+        ("pickup", ["A"]), ("stack", ["A", "B"])]
+
+
+@pytest.mark.slow
+def test_htn_maker_through_learn_on_a_rendered_trace(tmp_path: Path) -> None:
+    """The real HTN-Maker learner, offline: a rendered demonstration's trace -> a valid domain."""
+    pytest.importorskip("vision2htn.perceive")
+    render = pytest.importorskip("vision2htn.render")
+    demo = render.render_plan(BW / "domain.pddl", BW / "problems" / "basic" / "reverse-three.pddl", PLAN,
+                              tmp_path / "demo", size=(320, 200))
+    r = learn([demo.trace_file], BW / "domain.pddl", tasks=BW / "tasks.pddl", model="htn-maker",
+              cache_mode="off", out_dir=tmp_path / "run")
+    assert r.learner == "htn-maker" and r.requests_sent == 0
+    assert r.status is LearnStatus.VALID, [a.diagnostics for a in r.attempts]
+    assert r.domain is not None and r.domain.methods

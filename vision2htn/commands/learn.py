@@ -55,7 +55,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-output-tokens", type=int, default=16000, help="output-token limit (default: %(default)s)")
     parser.add_argument("--temperature", type=float, help="sampling temperature")
     parser.add_argument("--seed", type=int, help="sampling seed, where the API has one")
+    parser.add_argument(
+        "--learner-option", action="append", default=[], metavar="KEY=VALUE",
+        help="an option for a non-model learner (VALUE read as JSON when it parses), repeatable",
+    )
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+
+
+def _learner_options(items: list[str]) -> dict[str, object]:
+    """``KEY=VALUE`` pairs; a VALUE that parses as JSON (``false``, ``3``) is taken as such."""
+    import json
+
+    out: dict[str, object] = {}
+    for item in items:
+        k, sep, v = item.partition("=")
+        if not sep or not k.strip():
+            raise ValueError(f"--learner-option {item!r}: expected KEY=VALUE")
+        try:
+            out[k.strip()] = json.loads(v)
+        except ValueError:
+            out[k.strip()] = v
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,6 +93,11 @@ def run(args: argparse.Namespace) -> int:
         prices = PriceTable.load(args.prices) if args.prices else None
     except (OSError, ValueError) as exc:
         print(f"vision2htn learn: --prices: {exc}", file=sys.stderr)
+        return 2
+    try:
+        learner_options = _learner_options(args.learner_option)
+    except ValueError as exc:
+        print(f"vision2htn learn: {exc}", file=sys.stderr)
         return 2
     base_urls: dict[str, str] = {}
     if args.base_url:
@@ -113,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
             temperature=args.temperature,
             seed=args.seed,
             transport=transport,
+            learner_options=learner_options,
             progress=progress,
         )
     except LearnError as exc:
