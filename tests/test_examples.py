@@ -180,7 +180,46 @@ def test_problem_solved_with_reference_domain(example: str, level: str, path: Pa
 
 
 # --------------------------------------------------------------------------------------------
-# Overcooked layout comments
+# what each level is about
+
+
+def _objects_of(problem: Problem, type_name: str) -> list[str]:
+    return [o.name.casefold() for o in problem.objects if str(o.type).casefold() == type_name]
+
+
+BLOCKSWORLD = [(e, lv, p) for e, lv, p in PROBLEMS if e == "blocksworld"]
+
+
+@pytest.mark.parametrize(
+    ("example", "level", "path"), BLOCKSWORLD, ids=[f"{lv}/{p.stem}" for _, lv, p in BLOCKSWORLD]
+)
+def test_blocksworld_level_sizes(example: str, level: str, path: Path) -> None:
+    n = len(_objects_of(_problem(path), "block"))
+    allowed = {"basic": {3, 4}, "intermediate": {4, 5}, "hard": {8}}[level]
+    assert n in allowed, f"{path.name}: {n} blocks in a {level} problem"
+
+
+def _areas(problem: Problem) -> list[set[str]]:
+    """The connected components of the location graph."""
+    graph: dict[str, set[str]] = {loc: set() for loc in _objects_of(problem, "location")}
+    for a, b in _facts(problem, "connected"):
+        graph[a].add(b)
+        graph[b].add(a)
+    areas: list[set[str]] = []
+    for start in sorted(graph):
+        if any(start in area for area in areas):
+            continue
+        area, todo = {start}, [start]
+        while todo:
+            for nxt in graph[todo.pop()] - area:
+                area.add(nxt)
+                todo.append(nxt)
+        areas.append(area)
+    return areas
+
+
+# --------------------------------------------------------------------------------------------
+# Overcooked: layout comments and what the levels ask for
 
 
 _LAYOUT = re.compile(r"^\s*;\s*layout:\s*(?P<body>.*?)\s*$", re.IGNORECASE)
@@ -261,6 +300,30 @@ def test_overcooked_layout(example: str, level: str, path: Path) -> None:
         assert _neighbours(xy[table], xy[loc]), f"{table} is not next to {loc}"
     for agent, loc in _facts(problem, "at"):
         assert loc in locations, f"{agent} stands at {loc}, not a location"
+
+
+@pytest.mark.parametrize(
+    ("example", "level", "path"), OVERCOOKED, ids=[f"{lv}/{p.stem}" for _, lv, p in OVERCOOKED]
+)
+def test_overcooked_level_structure(example: str, level: str, path: Path) -> None:
+    problem = _problem(path)
+    areas = _areas(problem)
+    agents = dict(_facts(problem, "at"))
+    with_cooks = [area for area in areas if any(loc in area for loc in agents.values())]
+    if level == "basic":
+        # one open kitchen: every cook can reach every station and could work alone
+        assert len(areas) == 1 and not _objects_of(problem, "table"), path.name
+    else:
+        # split kitchens: cooks in different areas, joined only by tables
+        assert len(with_cooks) >= 2 and _objects_of(problem, "table"), path.name
+    if level == "hard":
+        zero = {n for (n,) in _facts(problem, "zero")}
+        kinds = {
+            (i1 if n1 not in zero else None, i2 if n2 not in zero else None)
+            for _, i1, n1, i2, n2 in _facts(problem, "recipe")
+        }
+        assert {("onion", None), (None, "tomato"), ("onion", "tomato")} <= kinds, path.name
+        assert len(agents) in (2, 3)
 
 
 def test_read_layout_rejects_bad_lines() -> None:
