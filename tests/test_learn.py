@@ -228,8 +228,10 @@ def test_quota_error_stops_without_retry(server: FakeLLMServer, tmp_path: Path) 
 
 def test_rate_limit_inside_the_loop_is_retried(server: FakeLLMServer, tmp_path: Path) -> None:
     server.push(error("rate_limit", retry_after=2), text(GOOD))
-    r = run(server, tmp_path)
+    lines: list[str] = []
+    r = run(server, tmp_path, progress=lines.append)
     assert r.status is LearnStatus.VALID
+    assert any("rate_limit (HTTP 429)" in line and "in 2.0 s" in line for line in lines), lines
     assert r.attempts[0].call is not None and [h.status for h in r.attempts[0].call.http] == [429, 200]
 
 

@@ -124,3 +124,9 @@ def test_cli_prompts_render_induction(capsys: pytest.CaptureFixture[str]) -> Non
     out = capsys.readouterr().out
     assert out.startswith("[system]") and "make-on-table" in out and "$" not in out
     assert main(["prompts", "show", "induction", "--domain", "/no/such/file.pddl"]) == 2
+
+
+def test_default_example_alias() -> None:
+    from vision2htn.learn import DEFAULT_EXAMPLE
+
+    assert load_example("default") == load_example(DEFAULT_EXAMPLE)

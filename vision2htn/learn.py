@@ -69,6 +69,8 @@ __all__ = [
 ]
 
 DEFAULT_MODEL = "openai:gpt-5.4"
+#: the few-shot example used when one is asked for without a name (``example="default"``)
+DEFAULT_EXAMPLE = "search_and_rescue"
 #: external validator names accepted in ``backends`` -> module under ``hddl.backends``
 BACKENDS: dict[str, str] = {
     "panda": "panda",
@@ -225,6 +227,21 @@ class LearnResult(BaseModel):
     @property
     def repairs(self) -> int:
         return sum(a.kind == "repair" for a in self.attempts)
+
+    @property
+    def cost(self) -> float | None:
+        """Alias of ``cost_usd``."""
+        return self.cost_usd
+
+    @property
+    def message(self) -> str:
+        """One line for tables and logs: the status and, for a failure, why."""
+        last = self.attempts[-1] if self.attempts else None
+        if last is not None and last.error:
+            return f"{self.status.value}: {last.error}"
+        if last is not None and last.errors:
+            return f"{self.status.value}: {last.errors} error(s) after {len(self.attempts)} attempt(s)"
+        return self.status.value
 
     def save(self, out_dir: str | os.PathLike[str]) -> Path:
         """Write ``domain.hddl`` (when there is a domain) and ``run.json`` atomically."""
@@ -611,6 +628,9 @@ def learn(
     if transport is None:
         transport = Transport(cache=cache, cache_mode=mode, retry=retry, env=env)
     sent_before = transport.requests_sent
+    saved_on_event = transport.on_event
+    if progress is not None and saved_on_event is None:
+        transport.on_event = lambda msg: say(f"    {msg}")
     try:
         if mode is not CacheMode.REPLAY:
             for s in dict.fromkeys(x for x in (spec, repair_spec) if x is not None):
@@ -763,6 +783,7 @@ def learn(
         }[last.status]
         return finish(best, final_status)
     finally:
+        transport.on_event = saved_on_event
         if own_transport:
             transport.close()
 

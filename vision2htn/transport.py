@@ -256,7 +256,10 @@ class Transport:
         prices: PriceTable | None = None,
         env: Mapping[str, str] | None = None,
         base_urls: Mapping[str, str] | None = None,
+        on_event: Callable[[str], None] | None = None,
     ) -> None:
+        #: called with a one-line message on each retry (for progress displays)
+        self.on_event = on_event
         self.cache_mode = CacheMode.parse(cache_mode)
         if self.cache_mode is CacheMode.OFF:
             self.cache: ReplyCache | None = None
@@ -371,6 +374,8 @@ class Transport:
                 CallRecord(status=status, error=error.kind.value, elapsed_s=elapsed, waited_s=wait)
             )
             log.info("%s: %s, retry %d in %.1f s", spec, error, attempt, wait)
+            if self.on_event is not None:
+                self.on_event(f"{error}; retry {attempt} of {self.retry.max_attempts - 1} in {wait:.1f} s")
             self.sleep(wait)
         assert reply is not None
         if self.cache is not None:

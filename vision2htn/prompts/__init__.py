@@ -141,12 +141,14 @@ class Example:
 
 
 def load_example(example: str | os.PathLike[str]) -> Example:
-    """A shipped example by name (``search_and_rescue``, also ``search-and-rescue``) or an
-    HDDL file (a ``.pddl`` beside it with the same stem is its PDDL domain, when present).
+    """A shipped example by name (``search_and_rescue``, also ``search-and-rescue``;
+    ``default``: the first shipped one) or an HDDL file (a ``.pddl`` beside it with the same stem is its PDDL domain, when present).
 
     >>> load_example("search-and-rescue").name
     'search_and_rescue'
     """
+    if isinstance(example, str) and example.strip().lower() in ("default", "true"):
+        example = EXAMPLES[0]
     if isinstance(example, str) and example.replace("-", "_") in EXAMPLES:
         name = example.replace("-", "_")
         base = resources.files("vision2htn.prompts").joinpath("examples")
