@@ -388,7 +388,9 @@ def render_plan(
 
     ``domain`` and ``problem`` are ASTs or file paths; ``plan`` an ``hddl.Plan``, a list of
     ``(action, args)`` or a plan file.  ``size`` is ``(width, height)``; ``hold`` the seconds
-    each state is shown still; ``renderer`` a registry name (default: detected from the domain).
+    each state is shown still; ``renderer`` a registry name (default: detected from the domain);
+    ``video_name`` and ``trace_name`` the files written in ``out_dir`` (an absolute
+    ``trace_name`` puts the trace elsewhere).
     Raises :class:`RenderError` for an input that cannot be rendered (unknown action, a plan
     step whose precondition fails, a domain no renderer draws, a video that cannot be written).
 

@@ -134,24 +134,28 @@ def parse_layout(lines: Iterable[str], *, where: str = "problem") -> KitchenLayo
         if not words:
             raise RenderError(f"{bad}: empty")
         what = words[0].casefold()
-        try:
-            if what == "grid" and len(words) == 3:
-                if grid is not None:
-                    raise RenderError(f"{bad}: a second grid line")
-                grid = (int(words[1]), int(words[2]))
-            elif what in ("location", *_STATION_KINDS) and len(words) == 4:
-                name = words[1].casefold()
-                if name in cells:
-                    raise RenderError(f"{bad}: {words[1]} is placed twice")
-                cells[name] = (int(words[2]), int(words[3]))
-                kind[name] = what
-            else:
-                raise RenderError(
-                    f"{bad}: expected 'grid W H' or 'KIND NAME X Y' with KIND one of "
-                    f"location, {', '.join(_STATION_KINDS)}"
-                )
-        except ValueError:
-            raise RenderError(f"{bad}: coordinates must be integers") from None
+
+        def number(text: str, bad: str = bad) -> int:
+            try:
+                return int(text)
+            except ValueError:
+                raise RenderError(f"{bad}: coordinates must be integers") from None
+
+        if what == "grid" and len(words) == 3:
+            if grid is not None:
+                raise RenderError(f"{bad}: a second grid line")
+            grid = (number(words[1]), number(words[2]))
+        elif what in ("location", *_STATION_KINDS) and len(words) == 4:
+            name = words[1].casefold()
+            if name in cells:
+                raise RenderError(f"{bad}: {words[1]} is placed twice")
+            cells[name] = (number(words[2]), number(words[3]))
+            kind[name] = what
+        else:
+            raise RenderError(
+                f"{bad}: expected 'grid W H' or 'KIND NAME X Y' with KIND one of "
+                f"location, {', '.join(_STATION_KINDS)}"
+            )
     if not seen_any:
         return None
     if grid is None:

@@ -234,6 +234,10 @@ class World:
             if self._first_false(inner, state, binding) is None:
                 if isinstance(inner, Atom):
                     return f"(not {self.spell(self._ground(inner, binding))})"
+                if isinstance(inner, Equals):
+                    left = self.obj(self._term(inner.left, binding))
+                    right = self.obj(self._term(inner.right, binding))
+                    return f"(not (= {left} {right}))"
                 return f"(not {inner!r})"
             return None
         if isinstance(f, And):
