@@ -427,14 +427,20 @@ def _check_reply(
         return _Checked(AttemptStatus.INVALID, extracted, parsed.node, parsed.report)
     merged = merge(parsed.node, pddl)
     text = hddl.dumps(merged.domain, comments=True)
-    report = validate_domain(text, against=pddl, strict=strict)
+    # parse the printed text once: its spans are what the report and the repair prompt cite
+    reparsed = hddl.load(text, kind="domain", filename="domain.hddl")
+    domain = reparsed.node if isinstance(reparsed.node, Domain) else None
+    if domain is None or not reparsed.report.ok:  # pragma: no cover - the writer's output parses
+        report = validate_domain(text, against=pddl, strict=strict)
+        domain = merged.domain
+    else:
+        report = validate_domain(domain, against=pddl, strict=strict)
+        report.sources.update(reparsed.report.sources)
     for name in backends:
         if name != "native":
             report = report.merge(_external(name, text))
-    # the report's spans refer to the merged text; parse it for the AST with those spans
-    domain = hddl.load(text, kind="domain").node
     status = AttemptStatus.VALID if report.ok else AttemptStatus.INVALID
-    return _Checked(status, text, domain if isinstance(domain, Domain) else merged.domain, report, merged)
+    return _Checked(status, text, domain, report, merged)
 
 
 def _external(name: str, text: str) -> Report:
