@@ -135,7 +135,7 @@ def test_delete_before_add() -> None:
 def test_type_checks_arguments() -> None:
     d = hddl.parse_domain(EXAMPLES / "overcooked" / "domain.pddl")
     w = World(d, hddl.parse_problem(OVERCOOKED_BASIC))
-    with pytest.raises(RenderError, match=r"l1 is a location, but \\?a must be agent"):
+    with pytest.raises(RenderError, match=r"l1 is a location, but \?a must be agent"):
         simulate(w, [("move", ["l1", "l1", "l2"])])
 
 
