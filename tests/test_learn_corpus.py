@@ -7,10 +7,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import corpora_root, require_corpora
 from fake_llm_server import FakeLLMServer, text
 
 import hddl
+from conftest import corpora_root, require_corpora
 from vision2htn.learn import LearnStatus, learn
 from vision2htn.transport import Transport
 
