@@ -55,7 +55,7 @@ from ..ast import (
 )
 from ..diagnostics import Diagnostic, Related, Report
 from ..source import Span
-from .world import State, Unbound, World
+from .world import StateLog, Unbound, World
 
 __all__ = ["verify"]
 
@@ -196,7 +196,7 @@ class _Checker:
         self.diags: list[Diagnostic] = list(sources.diagnostics)
         self.sources = sources.sources
         self.nodes: dict[int, _Node] = {}
-        self.states: list[State] = []
+        self.states = StateLog(self.world.initial_state())
         #: the states are known up to index len(states)-1 (simulation may stop early)
         self.steps = len(plan.steps)
         self._first: dict[int, int | None] = {}
@@ -256,7 +256,7 @@ class _Checker:
     def simulate(self) -> None:
         world = self.world
         state = world.initial_state()
-        self.states = [state]
+        self.states = StateLog(state)
         for i, step in enumerate(self.plan.steps):
             action = self._actions.get(key(step.name))
             where = f"step {step.id} ({' '.join([step.name, *step.args])})"

@@ -45,7 +45,7 @@ from ..ast import (
     type_names,
 )
 
-__all__ = ["GroundAtom", "State", "Unbound", "World"]
+__all__ = ["GroundAtom", "State", "StateLog", "Unbound", "World"]
 
 GroundAtom = tuple[str, ...]
 Binding = Mapping[str, str]
@@ -66,6 +66,57 @@ class State:
 
     facts: frozenset[GroundAtom]
     numbers: Mapping[Fluent, float] = field(default_factory=dict)
+
+
+class StateLog:
+    """The states of a plan's execution, indexable like a list but stored as differences with a
+    full state every ``every`` steps (long plans over large states would not fit otherwise).
+
+    >>> log = StateLog(State(frozenset({("p",)})))
+    >>> log.append(State(frozenset({("q",)})))
+    >>> len(log), sorted(log[0].facts), sorted(log[1].facts)
+    (2, [('p',)], [('q',)])
+    """
+
+    def __init__(self, initial: State, every: int = 32) -> None:
+        self._every = every
+        self._checkpoints: dict[int, State] = {0: initial}
+        self._deltas: list[tuple[frozenset[GroundAtom], frozenset[GroundAtom], Mapping[Fluent, float]]] = []
+        self._last = initial
+        self._cached: tuple[int, State] = (0, initial)
+
+    def __len__(self) -> int:
+        return len(self._deltas) + 1
+
+    def append(self, state: State) -> None:
+        old = self._last
+        self._deltas.append((state.facts - old.facts, old.facts - state.facts, state.numbers))
+        self._last = state
+        if len(self._deltas) % self._every == 0:
+            self._checkpoints[len(self._deltas)] = state
+
+    def __getitem__(self, i: int) -> State:
+        n = len(self)
+        if i < 0:
+            i += n
+        if not 0 <= i < n:
+            raise IndexError(i)
+        if i == n - 1:
+            return self._last
+        base = (i // self._every) * self._every
+        start, state = base, self._checkpoints[base]
+        ci, cs = self._cached
+        if start <= ci <= i:
+            start, state = ci, cs
+        if start == i:
+            return state
+        facts = set(state.facts)
+        for added, removed, _ in self._deltas[start:i]:
+            facts -= removed
+            facts |= added
+        out = State(frozenset(facts), self._deltas[i - 1][2])
+        self._cached = (i, out)
+        return out
 
 
 class World:
