@@ -179,6 +179,26 @@ def test_problem_solved_with_reference_domain(example: str, level: str, path: Pa
     _solve_and_verify(domain, problem, f"{example}/{level}/{path.name}")
 
 
+#: problems also solved without annotated tasks (the achieve-goals wrapper over the root tasks,
+#: as generated domains without task names are evaluated).  The wrapper leaves the order of the
+#: root tasks to search: Blocksworld beyond the basic level takes the embedded planner 10 s to
+#: over 60 s that way, so it is left out to keep the suite fast.
+WRAPPED = [(e, lv, p) for e, lv, p in PROBLEMS if e == "overcooked" or lv == "basic"]
+
+
+@pytest.mark.parametrize(
+    ("example", "level", "path"), WRAPPED, ids=[f"{e}/{lv}/{p.stem}" for e, lv, p in WRAPPED]
+)
+def test_problem_solved_without_annotated_tasks(example: str, level: str, path: Path) -> None:
+    from hddl.goals import goal_domain_and_problem
+
+    domain, problem = goal_domain_and_problem(
+        _domain(EXAMPLES / example / "domain.hddl"), _problem(path), roots="auto"
+    )
+    assert [s.task for s in problem.htn.network.subtasks] == ["achieve-goals"]  # type: ignore[union-attr]
+    _solve_and_verify(domain, problem, f"{example}/{level}/{path.name} (wrapper)")
+
+
 # --------------------------------------------------------------------------------------------
 # what each level is about
 
