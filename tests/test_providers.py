@@ -6,6 +6,8 @@ import base64
 import json
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vision2htn.providers import (
     PROVIDERS,
@@ -283,3 +285,33 @@ def test_canonical_request_hashes_images() -> None:
     text = json.dumps(canon)
     assert base64.b64encode(JPEG).decode() not in text
     assert canon["parts"][1]["image_sha256"] == ImagePart(JPEG).sha256
+
+
+# --- properties ----------------------------------------------------------------------------
+
+
+
+@settings(max_examples=40, deadline=None)
+@given(reply=st.text(max_size=200), truncated=st.booleans())
+def test_every_wire_format_round_trips_reply_text(reply: str, truncated: bool) -> None:
+    from fake_llm_server import Step, _ok_body
+
+    wires = {"openai": "openai", "local": "openai", "openai-responses": "responses", "anthropic": "anthropic", "gemini": "gemini"}
+    for name, wire in wires.items():
+        body = _ok_body(wire, Step("text", text=reply, truncated=truncated), "m")
+        r = get_provider(name).parse_response(json.dumps(body).encode())
+        assert r.text == reply and r.truncated == truncated
+
+
+@settings(max_examples=60, deadline=None)
+@given(attempt=st.integers(1, 12), retry_after=st.one_of(st.none(), st.floats(0, 1e5)), seed=st.integers(0, 99))
+def test_retry_delay_is_bounded(attempt: int, retry_after: float | None, seed: int) -> None:
+    import random
+
+    from vision2htn.transport import RetryPolicy
+
+    p = RetryPolicy(seed=seed)
+    d = p.delay(attempt, retry_after, random.Random(seed))
+    assert 0.0 <= d <= p.max_delay
+    if retry_after is not None:
+        assert d == min(retry_after, 60.0)
