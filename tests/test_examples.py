@@ -195,7 +195,8 @@ def test_problem_solved_without_annotated_tasks(example: str, level: str, path: 
     domain, problem = goal_domain_and_problem(
         _domain(EXAMPLES / example / "domain.hddl"), _problem(path), roots="auto"
     )
-    assert [s.task for s in problem.htn.network.subtasks] == ["achieve-goals"]  # type: ignore[union-attr]
+    assert problem.htn is not None
+    assert [s.task for s in problem.htn.network.subtasks] == ["achieve-goals"]
     _solve_and_verify(domain, problem, f"{example}/{level}/{path.name} (wrapper)")
 
 
@@ -328,7 +329,7 @@ def test_overcooked_layout(example: str, level: str, path: Path) -> None:
 def test_overcooked_level_structure(example: str, level: str, path: Path) -> None:
     problem = _problem(path)
     areas = _areas(problem)
-    agents = dict(_facts(problem, "at"))
+    agents = {fact[0]: fact[1] for fact in _facts(problem, "at")}
     with_cooks = [area for area in areas if any(loc in area for loc in agents.values())]
     if level == "basic":
         # one open kitchen: every cook can reach every station and could work alone
