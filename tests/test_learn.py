@@ -216,6 +216,11 @@ def test_repairs_run_out(server: FakeLLMServer, tmp_path: Path) -> None:
     assert r.status is LearnStatus.INVALID and len(r.attempts) == 3
     assert r.domain_text is not None and (tmp_path / "out" / "domain.hddl").exists()
     assert r.attempts[-1].errors > 0
+    # a later run into the same folder leaves no files of the earlier one behind
+    server.push(text(GOOD))
+    again = run(server, tmp_path, max_repairs=2, out_dir=tmp_path / "out", mode="off")
+    assert again.status is LearnStatus.VALID
+    assert sorted(p.name.split(".")[0] for p in (tmp_path / "out" / "attempts").iterdir()) == ["01-induction"] * 4
 
 
 def test_quota_error_stops_without_retry(server: FakeLLMServer, tmp_path: Path) -> None:

@@ -915,6 +915,11 @@ def _finish(
     result.wall_time_s = time.perf_counter() - t_start
     if out is not None:
         result.save(out)
+        # files of an earlier run in the same folder that this run did not write
+        keep = {Path(f).name for a in result.attempts for f in a.files.values()}
+        for f in (out / "attempts").glob("[0-9][0-9]-*"):
+            if f.name not in keep:
+                f.unlink()
     return result
 
 
