@@ -288,10 +288,13 @@ class _Run:
 
 
 def _changed_fraction(a: Image, b: Image, pixel_threshold: int) -> float:
+    """Share of pixels where some channel differs by more than ``pixel_threshold``."""
     diff = cv2.absdiff(a, b)
-    if diff.ndim == 3:
-        diff = diff.max(axis=2)
-    return float(np.count_nonzero(diff > pixel_threshold)) / float(diff.size)
+    _, mask = cv2.threshold(diff, pixel_threshold, 255, cv2.THRESH_BINARY)
+    if mask.ndim == 3:
+        # opencv, not numpy, folds the channels: a pixel with any channel set stays non-zero
+        mask = cv2.cvtColor(mask, cv2.COLOR_BGR2GRAY)
+    return float(cv2.countNonZero(mask)) / float(mask.shape[0] * mask.shape[1])
 
 
 def _still_segments(
