@@ -3,10 +3,30 @@
 >>> from hddl.verify import verify
 >>> callable(verify)
 True
+
+Importing this package makes Python set the attribute ``hddl.verify`` to the package itself
+(overriding the lazily bound function), so the package is made callable and forwards to
+:func:`verify`: ``hddl.verify(domain, problem, plan)`` works however it was imported.
+
+>>> import hddl, hddl.verify
+>>> callable(hddl.verify)
+True
 """
 
 from __future__ import annotations
 
+import sys
+import types
+from typing import Any
+
 from .check import verify
 
 __all__ = ["verify"]
+
+
+class _CallableModule(types.ModuleType):
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return verify(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
