@@ -348,6 +348,11 @@ class _Printer:
                 self.line(indent, ")")
         if n.constraints is not None:
             self.formula(indent, ":constraints ", n.constraints)
+        if n.causal_links:
+            self.line(indent, ":causallinks (and")
+            for c in n.causal_links:
+                self.line(indent + 1, f"({c.producer} {format_formula(c.literal)} {c.consumer})")
+            self.line(indent, ")")
 
     def method(self, indent: int, m: Method) -> None:
         self.comment_lines(indent, m.comments)

@@ -1,0 +1,101 @@
+"""HTN-Maker: methods learned from traces regress correctly, lift consistently, drop subsumed
+methods, and the learned domain is valid and solves problems it never saw."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import hddl
+from hddl.ast import Atom, Domain, Not, Var
+from vision2htn.learners.htn_maker import LearnerError, Trace, learn
+
+HERE = Path(__file__).parent / "fixtures" / "htn_maker"
+
+
+@pytest.fixture(scope="module")
+def domain() -> Domain:
+    return hddl.parse_domain(HERE / "domain.pddl")
+
+
+@pytest.fixture(scope="module")
+def tasks() -> hddl.TaskAnnotations:
+    return hddl.parse_tasks(HERE / "tasks.pddl")
+
+
+SWAP_PLAN = [("unstack", ("a", "b")), ("putdown", ("a",)), ("pickup", ("b",)), ("stack", ("b", "a"))]
+TOWER_PLAN = [
+    ("unstack", ("d", "c")),
+    ("putdown", ("d",)),
+    ("unstack", ("c", "a")),
+    ("putdown", ("c",)),
+    ("pickup", ("a",)),
+    ("stack", ("a", "b")),
+]
+
+
+def _trace(name: str, plan: list[tuple[str, tuple[str, ...]]]) -> Trace:
+    return Trace.from_problem(hddl.parse_problem(HERE / f"p-{name}.pddl"), plan, name)
+
+
+def _heads(d: Domain, task: str) -> list[list[str]]:
+    return [[s.task for s in m.network.subtasks] for m in d.methods_for(task)]
+
+
+def test_learns_one_step_and_two_step_methods(domain: Domain, tasks: hddl.TaskAnnotations) -> None:
+    learned = learn(domain, tasks, [_trace("swap", SWAP_PLAN)])
+    make_on = _heads(learned, "make-on")
+    assert [] in make_on  # base method
+    assert ["pickup", "stack"] in make_on
+    m = next(m for m in learned.methods_for("make-on") if [s.task for s in m.network.subtasks] == ["pickup", "stack"])
+    # the precondition is the regression of (on ?a ?b) through stack and pickup
+    above, below = (t.name for t in m.task_args)
+    pre = set(hddl.ast.conjuncts(m.precondition))
+    assert Atom("clear", (Var(above),)) in pre and Atom("on-table", (Var(above),)) in pre
+    assert Atom("hand-empty") in pre and Atom("clear", (Var(below),)) in pre
+    assert all(not isinstance(x, Not) for x in pre)
+    # the stack's arguments are the head's variables, in the head's order
+    assert [t.name for t in m.network.subtasks[1].args] == [above, below]
+    assert m.comments and "learned from swap" in m.comments[0]
+    assert ["putdown"] in _heads(learned, "make-on-table")
+
+
+def test_recursive_methods_from_task_instances(domain: Domain, tasks: hddl.TaskAnnotations) -> None:
+    learned = learn(domain, tasks, [_trace("tower", TOWER_PLAN)])
+    # make-clear(a) regresses through the learned instance make-clear(c): a recursive method
+    assert any("make-clear" in heads[:-1] or heads[:1] == ["make-clear"] for heads in _heads(learned, "make-clear"))
+    # make-on uses the make-clear instance instead of the four primitive steps
+    assert ["make-clear", "pickup", "stack"] in _heads(learned, "make-on")
+
+
+def test_learned_domain_is_valid_and_generalises(domain: Domain, tasks: hddl.TaskAnnotations) -> None:
+    learned = learn(domain, tasks, [_trace("swap", SWAP_PLAN), _trace("tower", TOWER_PLAN)])
+    report = hddl.validate(learned)
+    assert report.ok, report.to_text()
+    text = hddl.dumps(learned, comments=True)
+    assert hddl.parse_domain(text) == learned
+    # a taller tower than any demonstration: d on c on b on a, goal a on d
+    problem = hddl.parse_problem(
+        """(define (problem taller) (:domain bw) (:objects a b c d e - block)
+        (:init (on-table a) (on b a) (on c b) (on d c) (clear d) (on-table e) (clear e) (hand-empty))
+        (:goal (and (on a e))))"""
+    )
+    goal_problem = hddl.goal_problem(learned, problem, tasks=tasks)
+    result = hddl.plan(*goal_problem if isinstance(goal_problem, tuple) else (learned, goal_problem), timeout=30)
+    assert result.status is hddl.PlanStatus.SOLVED, result.message
+
+
+def test_subsumed_methods_are_dropped(domain: Domain, tasks: hddl.TaskAnnotations) -> None:
+    once = learn(domain, tasks, [_trace("swap", SWAP_PLAN)])
+    twice = learn(domain, tasks, [_trace("swap", SWAP_PLAN), _trace("swap", SWAP_PLAN)])
+    assert len(once.methods) == len(twice.methods)
+    signatures = [(m.task, tuple(s.task for s in m.network.subtasks), m.precondition) for m in twice.methods]
+    assert len(signatures) == len(set(signatures))
+
+
+def test_bad_traces_are_reported(domain: Domain, tasks: hddl.TaskAnnotations) -> None:
+    with pytest.raises(LearnerError, match="not applicable"):
+        learn(domain, tasks, [_trace("swap", [("pickup", ("b",))])])
+    with pytest.raises(LearnerError, match="does not declare"):
+        learn(domain, tasks, [_trace("swap", [("fly", ("b",))])])
