@@ -12,6 +12,7 @@ yields the same nodes as the grammar (a test proves it) several times faster.
 from __future__ import annotations
 
 import difflib
+from bisect import bisect_left
 import gc
 import importlib.resources
 import threading
@@ -163,6 +164,9 @@ _NAME_ROLE = {
     ":constants": "a constant name",
     ":domain": "the domain's name",
     "-": "a type name",
+    "<": "a subtask id",
+    ">": "a subtask id",
+    "define": "'domain', 'problem' or 'tasks'",
 }
 
 
@@ -246,7 +250,12 @@ class _Reader:
 
     def syntax_error(self, e: UnexpectedToken, block: Block, start: str, context: str | None) -> None:
         tok = e.token
-        k = block.index
+        if isinstance(tok, Tok):
+            k = bisect_left(self.tokens.starts, tok.start_pos, block.lo, block.hi)
+            if k < block.hi and self.tokens.starts[k] != tok.start_pos:
+                k = block.hi
+        else:
+            k = block.hi
         if tok.type == "$END" or k >= block.hi:
             # the synthetic ')' or the end of the form: point just after the last token
             k = block.hi
@@ -256,7 +265,7 @@ class _Reader:
                 span = self.source.span(end, end)
         else:
             span = self.span_of(k)
-        expected = sorted(e.expected)
+        expected = sorted(_accepts(e))
         words = self.expected_words(expected, k, block)
         got = _token_word(tok)
         hint: str | None = None
@@ -277,7 +286,9 @@ class _Reader:
                 )
             else:
                 msg = f"unexpected {got}; expected {words}"
-            close = difflib.get_close_matches(tok.value.lower(), options, n=1, cutoff=0.6)
+            written = tok.value.lower()
+            close = [o for o in options if len(written) > 2 and o.startswith(written)][:1] or \
+                difflib.get_close_matches(written, options, n=1, cutoff=0.6)
             if close:
                 hint = f"did you mean '{close[0]}'?"
             self.add(code, msg, span, hint=hint, context=context)
@@ -286,6 +297,11 @@ class _Reader:
             msg = f"unexpected end of the form; expected {words}"
         else:
             msg = f"unexpected {got}; expected {words}"
+        prev = self.tokens.values[k - 1] if block.lo < k <= block.hi else ""
+        lexer = self.lark.parser.lexer
+        if prev and lexer.base_type(prev) in lexer.word_keywords and k - 2 >= block.lo \
+                and self.tokens.values[k - 2] == "(":
+            hint = f"'{prev}' cannot appear here, so it was read as a name"
         self.add(code, msg, span, hint=hint, context=context)
 
     def lark_terminal_value(self, name: str) -> str:
@@ -365,20 +381,27 @@ class _Reader:
         rule = _ITEM_RULE[kind]
         sections: list[Section] = []
         end_index = n
+        #: index of a ')' that closed (define ...) with top-level forms after it
+        early_close: int | None = None
+        eof_reported = False
         while i < n:
             v = values[i]
             if v == ")":
                 if i + 2 < n and values[i + 1] == "(" and values[i + 2].lower() in top:
+                    # either an extra ')' or forms written after the end: decided at the end
+                    if early_close is None:
+                        early_close = i
+                    i += 1
+                    continue
+                end_index = i
+                if early_close is not None:
                     self.add(
                         "H004",
                         f"extra ')': it closes (define ({kind} {head.value[1]}) before the "
                         f"forms that follow",
-                        self.span_of(i),
+                        self.span_of(early_close),
                         hint="remove this ')' or the one that closes the form before",
                     )
-                    i += 1
-                    continue
-                end_index = i
                 if i + 1 < n:
                     self.add(
                         "H007",
@@ -403,10 +426,11 @@ class _Reader:
                     self.add(
                         "H009",
                         f"unexpected end of file: missing ')' to close {what} opened at line "
-                        f"{opened.line}",
+                        f"{opened.line}, and (define ({kind} {head.value[1]})",
                         self.span_of(n),
-                        related=(codes.Related(opened, "opened here"),) if False else (),
+                        hint=f"add {close + 1} ')' at the end",
                     )
+                    eof_reported = True
                 else:
                     self.add(
                         "H003",
@@ -422,6 +446,19 @@ class _Reader:
                 else:
                     sections.append(section)
             i = j
+        if early_close is not None:
+            # no ')' for (define ...) at the end: the early one was its end
+            self.add(
+                "H007",
+                f"text after the end of the {_KIND_WORD[kind]}: the ')' at line "
+                f"{self.span_of(early_close).line} closes (define ({kind} {head.value[1]}) and "
+                f"{self.form_words(early_close + 1, n)} ...) follows it",
+                self.span_of(early_close + 1),
+                hint="remove the extra ')' before it (the forms after it are read anyway)",
+            )
+            return sections, early_close
+        if eof_reported:
+            return sections, n
         self.add(
             "H009",
             f"unexpected end of file: missing ')' to close (define ({kind} {head.value[1]}) "
@@ -457,7 +494,7 @@ class _Reader:
         return n, depth, "eof"
 
     def parse_form(self, i: int, j: int, rule: str, close: int) -> Section | None:
-        if self.use_fast and not close:
+        if self.use_fast and not close and rule == "problem_item":
             got = fast.try_form(self, i, j)
             if got is not None:
                 return got
@@ -472,6 +509,20 @@ class _Reader:
 
 _DECL_KIND: dict[type, str] = {A.Task: "task", A.Method: "method", A.Action: "action"}
 _KIND_WORD = {"domain": "domain", "problem": "problem", "tasks": "task file (define (tasks ...))"}
+
+
+def _accepts(e: UnexpectedToken) -> set[str]:
+    """The terminals the parser accepts at the error: Lark's ``accepts()`` (it simulates the
+    reductions, so it is exact where LALR merged states make ``expected`` too wide)."""
+    ip = getattr(e, "interactive_parser", None)
+    if ip is not None:
+        try:
+            got = {t for t in ip.accepts() if t != "$END"}
+            if got:
+                return got
+        except Exception:  # pragma: no cover - fall back to the table's view
+            pass
+    return set(e.expected)
 
 
 def _word(v: str) -> str:

@@ -1,0 +1,123 @@
+"""Syntax errors: code, line and column of each error fixture (tests/fixtures/parse/errors),
+recovery, and the ParseError contract."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import hddl
+from hddl.diagnostics import Severity
+from hddl.parsing import load
+
+FIX = Path(__file__).parent / "fixtures" / "parse" / "errors"
+
+# fixture -> [(code, line, column, words the message must contain)], and whether a node is built
+CASES: dict[str, tuple[list[tuple[str, int, int, str]], bool]] = {
+    "unclosed_method.hddl": ([("H003", 7, 3, "missing ')' to close (:method m-drive opened at line 3")], True),
+    "eof_in_action.hddl": ([("H009", 5, 1, "missing ')' to close (:action a opened at line 3")], True),
+    "extra_rparen.hddl": ([("H004", 2, 23, "extra ')'")], True),
+    "text_after_end.hddl": ([("H007", 4, 1, "text after the end of the domain")], True),
+    "unknown_toplevel.hddl": ([("H008", 3, 4, "not a top-level form of a domain")], True),
+    "problem_form_in_domain.hddl": ([("H008", 2, 4, "':objects' is not a top-level form")], True),
+    "typo_precondition.hddl": ([("H006", 2, 31, "read as ':precondition'")], True),
+    "typo_toplevel.hddl": ([("H006", 2, 4, "read as ':predicates'")], True),
+    "unknown_keyword.hddl": ([("H005", 2, 31, "expected ')', ':effect', ':parameters' or ':precondition'")], True),
+    "predicate_without_name.hddl": ([("H001", 2, 17, "expected a predicate name")], True),
+    "parameters_without_parens.hddl": ([("H001", 2, 26, "unexpected variable '?x'; expected '('")], True),
+    "duplicate_parameters.hddl": ([("H010", 2, 31, "duplicate :parameters in action a")], True),
+    "ordering_missing_id.hddl": ([("H001", 3, 64, "expected a subtask id")], True),
+    "or_in_effect.hddl": ([("H001", 2, 43, "unexpected '('")], True),
+    "dangling_dash.hddl": ([("H001", 2, 15, "expected '(' or a type name")], True),
+    "empty.hddl": ([("H002", 1, 1, "empty input")], False),
+    "not_a_definition.hddl": ([("H012", 1, 1, "expected '(define (domain NAME)'")], False),
+    "bad_head.hddl": ([("H001", 1, 10, "expected 'domain', 'problem' or 'tasks'")], False),
+    "duplicate_goal.hddl": ([("H010", 4, 4, "duplicate (:goal ...)")], True),
+    "unclosed_init.hddl": ([("H003", 4, 3, "missing ')' to close (:init opened at line 3")], True),
+    "keyword_in_subtasks.hddl": ([("H005", 3, 71, "unexpected ':bogus'; expected '(' or ')'")], True),
+    # one bad declaration does not hide the next one
+    "two_bad_actions.hddl": (
+        [("H001", 4, 67, "unexpected name 'extra'"), ("H001", 5, 62, "unexpected '('")],
+        True,
+    ),
+}
+
+
+def test_every_fixture_has_a_case() -> None:
+    assert sorted(CASES) == sorted(p.name for p in FIX.iterdir())
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_error_located(name: str) -> None:
+    expected, builds = CASES[name]
+    parsed = load(FIX / name)
+    got = [(d.code, d.span.line, d.span.column) for d in parsed.report if d.span is not None]
+    assert got == [(c, ln, col) for c, ln, col, _ in expected], parsed.report.to_text()
+    for d, (_, _, _, words) in zip(parsed.report, expected):
+        assert words in d.message, d.message
+        assert d.span is not None and d.span.file == str(FIX / name)
+    assert (parsed.node is not None) == builds
+    text = parsed.report.to_text()
+    assert "^" in text and "Traceback" not in text  # caret snippets, never a raw exception
+    assert "lark" not in text.lower() and "Token(" not in text
+
+
+def test_parse_raises_with_all_diagnostics() -> None:
+    with pytest.raises(hddl.ParseError) as info:
+        hddl.parse_domain(FIX / "two_bad_actions.hddl")
+    assert [d.code for d in info.value.diagnostics] == ["H001", "H001"]
+    assert "two_bad_actions.hddl:4:67" in str(info.value)
+
+
+def test_warnings_do_not_raise() -> None:
+    d = hddl.parse_domain(FIX / "typo_precondition.hddl")
+    assert d.actions[0].precondition is not None
+
+
+def test_unclosed_method_is_recovered() -> None:
+    parsed = load(FIX / "unclosed_method.hddl")
+    assert isinstance(parsed.node, hddl.Domain)
+    assert [m.name for m in parsed.node.methods] == ["m-drive"]
+    assert [a.name for a in parsed.node.actions] == ["a"]
+
+
+def test_wrong_kind() -> None:
+    parsed = load("(define (problem p) (:domain d))", kind="domain")
+    assert parsed.node is None and parsed.report.codes() == ["H011"]
+    with pytest.raises(hddl.ParseError):
+        hddl.parse_domain("(define (problem p) (:domain d))")
+
+
+def test_overcooked_tasks_typo(corpora: Path) -> None:
+    path = corpora / "vision2htn/planning_files/overcooked/overcooked_predefined_tasks.pddl"
+    parsed = load(path)
+    [d] = parsed.report.diagnostics
+    assert (d.code, d.severity, d.span.line, d.span.column) == ("H006", Severity.WARNING, 44, 5)  # type: ignore[union-attr]
+    assert d.hint == "did you mean ':parameters'?" and d.context == "task t-get-to"
+    assert "44 |     :parameter (?a - agent ?l - location)" in parsed.report.to_text()
+    tasks = hddl.parse_tasks(path)  # recovered: returned, not raised
+    t = tasks.task("t-get-to")
+    assert t is not None and [p.name for p in t.parameters] == ["?a", "?l"]
+
+
+def test_planning_files_problems_parse(corpora: Path) -> None:
+    # the basic overcooked problems whose goal parentheses look misplaced are well formed;
+    # undeclared objects are the validator's business
+    base = corpora / "vision2htn/planning_files/overcooked/pddl_problems/basic"
+    for name in ("prob_onion_1loc_2pot_1dev.pddl", "prob_onion_2connectedLoc_2pot_1dev.pddl"):
+        p = hddl.parse_problem(base / name)
+        assert p.goal is not None and len(hddl.ast.conjuncts(p.goal)) == 2
+
+
+def test_cli_reports_and_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from hddl.cli import main
+
+    assert main(["parse", str(FIX / "unclosed_method.hddl")]) == 2
+    err = capsys.readouterr().err
+    assert "unclosed_method.hddl:7:3: error[H003]" in err and "Traceback" not in err
+    assert main(["parse", str(tmp_path / "missing.hddl")]) == 2
+    good = tmp_path / "d.hddl"
+    good.write_text("(define (domain d) (:action a))")
+    assert main(["parse", str(good), "--json"]) == 0
+    assert '"kind": "Domain"' in capsys.readouterr().out
