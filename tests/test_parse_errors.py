@@ -54,7 +54,7 @@ def test_error_located(name: str) -> None:
     parsed = load(FIX / name)
     got = [(d.code, d.span.line, d.span.column) for d in parsed.report if d.span is not None]
     assert got == [(c, ln, col) for c, ln, col, _ in expected], parsed.report.to_text()
-    for d, (_, _, _, words) in zip(parsed.report, expected):
+    for d, (_, _, _, words) in zip(parsed.report, expected, strict=True):
         assert words in d.message, d.message
         assert d.span is not None and d.span.file == str(FIX / name)
     assert (parsed.node is not None) == builds

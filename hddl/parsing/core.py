@@ -12,10 +12,10 @@ yields the same nodes as the grammar (a test proves it) several times faster.
 from __future__ import annotations
 
 import difflib
-from bisect import bisect_left
 import gc
 import importlib.resources
 import threading
+from bisect import bisect_left
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
