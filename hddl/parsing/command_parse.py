@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{path}: error: cannot read the file: {e.strerror or e}", file=sys.stderr)
         return 2
     kind = args.kind
+    node: object
     if kind == "plan" or (kind is None and _is_plan(source.text)):
         node, report = load_plan(source)
     else:
