@@ -755,7 +755,37 @@ class _Checker:
                     f"no child has the arguments of subtask {_sub_words(sub, i)}"
                     + (f" with {bound}" if bound else "")
                 )
+        conflict = self._first_conflict(app)
+        if conflict:
+            return conflict
         return "the children's arguments cannot be bound consistently to the subtasks' variables"
+
+    def _first_conflict(self, app: _Applied) -> str | None:
+        """With the children taken in the order of the subtasks they can match, the first
+        argument that contradicts an earlier binding, in words."""
+        subs = app.network.subtasks
+        binding = dict(app.binding)
+        source: dict[str, str] = {k: "the task's arguments" for k in binding}
+        used: set[int] = set()
+        for i, sub in enumerate(subs):
+            child = next((c for c in app.children if c not in used and self._candidates(sub, c)), None)
+            if child is None:
+                return None
+            used.add(child)
+            for t, a in zip(sub.args, self.nodes[child].args, strict=True):
+                if isinstance(t, Var):
+                    k = key(t.name)
+                    if k in binding and binding[k] != key(a):
+                        return (
+                            f"{self.nodes[child].describe()} would bind {t.name} of subtask {_sub_words(sub, i)} to '{a}', "
+                            f"but {t.name} is '{self.world.spelling(binding[k])}' from {source[k]}"
+                        )
+                    if k not in binding:
+                        binding[k] = key(a)
+                        source[k] = self.nodes[child].describe()
+                elif key(t.name) != key(a):
+                    return f"{self.nodes[child].describe()} has '{a}' where subtask {_sub_words(sub, i)} has the constant '{t.name}'"
+        return None
 
     # ------------------------------------------------------------------ method preconditions
 
