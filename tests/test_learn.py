@@ -216,6 +216,9 @@ def test_repairs_run_out(server: FakeLLMServer, tmp_path: Path) -> None:
     assert r.status is LearnStatus.INVALID and len(r.attempts) == 3
     assert r.domain_text is not None and (tmp_path / "out" / "domain.hddl").exists()
     assert r.attempts[-1].errors > 0
+    # attempts 2 and 3 send the same repair prompt: the third is a fresh sample, not the cache
+    assert len(server.requests) == 3
+    assert len({a.prompt_digest for a in r.attempts}) == 3
     # a later run into the same folder leaves no files of the earlier one behind
     server.push(text(GOOD))
     again = run(server, tmp_path, max_repairs=2, out_dir=tmp_path / "out", mode="off")
@@ -316,3 +319,11 @@ def test_merge_full_reply_restores_missing_actions() -> None:
     assert [(n.kind, n.name) for n in m.notes] == [("action-missing", "stack")]
     assert len(m.domain.actions) == 4
     assert merge(d, PDDL).notes == []  # the reference domain matches its PDDL domain
+
+
+def test_repeated_repair_prompts_replay_deterministically(server: FakeLLMServer, tmp_path: Path) -> None:
+    server.push(*[text(BROKEN)] * 4)
+    a = run(server, tmp_path, max_repairs=3)
+    b = run(server, tmp_path, max_repairs=3)
+    assert len(server.requests) == 4 and b.requests_sent == 0
+    assert [x.prompt_digest for x in a.attempts] == [x.prompt_digest for x in b.attempts]

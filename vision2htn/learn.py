@@ -710,6 +710,7 @@ def learn(
         # -- frames and the first attempt -------------------------------------------------------
         last: _Checked | None = None
         best: _Checked | None = None
+        seen: dict[str, int] = {}
         if learner_name is not None:
             result.frames = FramesInfo(sources=[str(d) for d in demo_list])
             say(f"[1] {learner_name}: learning from {len(demo_list)} demonstration(s)")
@@ -749,7 +750,7 @@ def learn(
                 example=ex,
             )
             last, stop = _model_attempt(
-                1, "induction", spec, prompt, transport, pddl, record, say,
+                1, "induction", spec, prompt, transport, pddl, record, say, seen,
                 backends=backends, strict=strict, max_output_tokens=max_output_tokens,
                 temperature=temperature, seed=seed,
             )
@@ -772,7 +773,7 @@ def learn(
                 truncated=prev.truncated,
             )
             checked, stop = _model_attempt(
-                n, "repair", repair_spec, prompt, transport, pddl, record, say,
+                n, "repair", repair_spec, prompt, transport, pddl, record, say, seen,
                 backends=backends, strict=strict, max_output_tokens=max_output_tokens,
                 temperature=temperature, seed=seed,
             )
@@ -845,6 +846,7 @@ def _model_attempt(
     pddl: Domain,
     record: Callable[[Attempt, Prompt | None, _Checked | None], None],
     say: ProgressFn,
+    seen: dict[str, int],
     *,
     backends: Sequence[str],
     strict: bool,
@@ -855,14 +857,20 @@ def _model_attempt(
     """One call and its check; returns (checked, stop) with stop=True after a provider error."""
     a0 = time.perf_counter()
     request = prompt.to_request(max_output_tokens=max_output_tokens, temperature=temperature, seed=seed)
+    # a repair prompt identical to an earlier one of this run (the model repeated itself) must
+    # get a fresh sample, not the cached reply; counting keeps reruns deterministic
+    base = transport.key_for(spec, request)
+    variant = seen.get(base, 0)
+    seen[base] = variant + 1
     images = f", {len(prompt.frames)} images" if prompt.frames else ""
-    say(f"[{index}] {kind}: asking {spec}{images}")
+    again = f" (repeat {variant})" if variant else ""
+    say(f"[{index}] {kind}: asking {spec}{images}{again}")
     try:
-        completion = transport.complete(spec, request)
+        completion = transport.complete(spec, request, variant=variant)
     except ProviderError as exc:
         att = Attempt(
             index=index, kind=kind, model=str(spec), status=AttemptStatus.PROVIDER_ERROR,
-            prompt_digest=transport.key_for(spec, request), images=len(prompt.frames),
+            prompt_digest=transport.key_for(spec, request, variant), images=len(prompt.frames),
             error=str(exc), wall_time_s=time.perf_counter() - a0,
         )
         record(att, prompt, None)

@@ -281,7 +281,7 @@ class Transport:
 
     # -- keys -------------------------------------------------------------------------------
 
-    def canonical(self, spec: ModelSpec, request: ModelRequest) -> dict[str, Any]:
+    def canonical(self, spec: ModelSpec, request: ModelRequest, variant: int = 0) -> dict[str, Any]:
         provider = get_provider(spec.provider)
         canon: dict[str, Any] = {
             "provider": spec.provider,
@@ -289,6 +289,9 @@ class Transport:
             "wire_version": provider.wire_version,
             "request": request.canonical(),
         }
+        if variant:
+            # the n-th repetition of one request in a run: a fresh sample, cached on its own
+            canon["variant"] = variant
         if spec.provider == "local":
             # different local servers may serve different weights under one name
             canon["base_url"] = resolve_base_url(
@@ -296,9 +299,9 @@ class Transport:
             )
         return canon
 
-    def key_for(self, spec: str | ModelSpec, request: ModelRequest) -> str:
+    def key_for(self, spec: str | ModelSpec, request: ModelRequest, variant: int = 0) -> str:
         """The cache key of a request (the prompt digest recorded in run records)."""
-        return request_key(self.canonical(parse_spec(spec), request))
+        return request_key(self.canonical(parse_spec(spec), request, variant))
 
     def check_key(self, spec: str | ModelSpec) -> None:
         """Raise the CONFIG :class:`ProviderError` for a missing key, sending nothing."""
@@ -306,15 +309,17 @@ class Transport:
 
     # -- calls ------------------------------------------------------------------------------
 
-    def complete(self, spec: str | ModelSpec, request: ModelRequest) -> Completion:
+    def complete(self, spec: str | ModelSpec, request: ModelRequest, *, variant: int = 0) -> Completion:
         """One model call: the cached reply, or the API's (retried as the policy says).
 
-        Raises :class:`ProviderError` when the call fails for good.
+        ``variant`` > 0 asks for another sample of a request already made (it becomes part of
+        the cache key, not of what is sent).  Raises :class:`ProviderError` when the call fails
+        for good.
         """
         t0 = time.perf_counter()
         spec = parse_spec(spec)
         provider = get_provider(spec.provider)
-        canon = self.canonical(spec, request)
+        canon = self.canonical(spec, request, variant)
         key = request_key(canon)
         if self.cache is not None:
             hit = self.cache.get(key)
