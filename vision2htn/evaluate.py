@@ -28,8 +28,10 @@ import json
 import multiprocessing
 import os
 import re
+import sys
 import tempfile
 import time
+import types
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -47,7 +49,10 @@ from .config import LEVELS
 
 __all__ = [
     "DiagnosticRecord",
+    "DirEntry",
+    "DirEvaluation",
     "DomainSummary",
+    "EvalSpec",
     "Evaluation",
     "EvaluationError",
     "ProblemResult",
@@ -55,9 +60,13 @@ __all__ = [
     "SetSummary",
     "append_line",
     "atomic_write_text",
+    "discover_domain_files",
     "evaluate",
+    "evaluate_dir",
     "evaluate_many",
+    "parse_output_name",
     "problem_files",
+    "read_jsonl",
 ]
 
 Planner = Literal["embedded", "panda"]
@@ -546,14 +555,22 @@ def _kill_workers(executor: ProcessPoolExecutor) -> None:
     executor.shutdown(wait=False, cancel_futures=True)
 
 
+#: seconds past a problem's planner deadline after which its worker is killed
+HARD_LIMIT_GRACE = 30.0
+
+
 def _run_jobs(jobs: Sequence[_Job], workers: int,
-              on_result: Callable[[_Job, ProblemResult], None]) -> dict[int, ProblemResult]:
+              on_result: Callable[[_Job, ProblemResult], None], *,
+              worker: Callable[[_Job], ProblemResult] = _solve,
+              grace: float | None = None) -> dict[int, ProblemResult]:
     """Run the jobs in a process pool, at most ``workers`` at once.
 
     A job still running well past its planner deadline (the planner enforces its limit from
-    inside; this is the backstop) is recorded as TIMEOUT and its worker killed; a worker that
-    dies is retried once in a fresh pool, then recorded as ERROR.
+    inside; this is the backstop: ``1.5 * timeout + grace`` seconds) is recorded as TIMEOUT and
+    the workers are killed; a worker that dies is retried once in a fresh pool, then recorded
+    as ERROR.  ``worker`` must be a module-level function (it is pickled by name).
     """
+    extra = HARD_LIMIT_GRACE if grace is None else grace
     results: dict[int, ProblemResult] = {}
     if not jobs:
         return results
@@ -572,9 +589,15 @@ def _run_jobs(jobs: Sequence[_Job], workers: int,
         while pending or inflight:
             if executor is None:
                 executor = _start_pool(n, ctx)
-            while pending and len(inflight) < n:
+            # a job whose worker died before runs alone, so that a second death is its own
+            while pending and len(inflight) < n and not any(
+                    tries.get(j.index) for j, _ in inflight.values()):
+                if tries.get(pending[0].index) and inflight:
+                    break
                 job = pending.popleft()
-                inflight[executor.submit(_solve, job)] = (job, time.monotonic())
+                inflight[executor.submit(worker, job)] = (job, time.monotonic())
+                if tries.get(job.index):
+                    break
             done, _ = wait(list(inflight), timeout=0.5, return_when=FIRST_COMPLETED)
             broken = False
             for fut in done:
@@ -595,7 +618,7 @@ def _run_jobs(jobs: Sequence[_Job], workers: int,
                                    message=f"{type(exc).__name__}: {exc}"), job)
             now = time.monotonic()
             overdue = [f for f, (job, t0) in inflight.items()
-                       if now - t0 > job.timeout * 1.5 + 30]
+                       if now - t0 > job.timeout * 1.5 + extra]
             if overdue or broken:
                 for f in overdue:
                     job, t0 = inflight.pop(f)
@@ -670,6 +693,8 @@ class _Prepared:
     roots: str
     out: Path | None
     reused: dict[tuple[str, str], ProblemResult]
+    #: journal lines of other evaluations (another domain text or settings), kept as they are
+    foreign: list[str]
 
 
 def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
@@ -702,14 +727,18 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
     sets = problem_files(problem_sets)
     key = _digest(digest, tasks_text, pddl_text, roots, planner, repr(float(timeout)))
     reused: dict[tuple[str, str], ProblemResult] = {}
+    foreign: list[str] = []
+    wanted = {(lv, str(f)) for lv, files in sets.items() for f in files}
     if out is not None:
         for rec in read_jsonl(out):
             try:
                 r = ProblemResult.model_validate(rec)
             except ValueError:
                 continue
-            if r.key == key:
+            if r.key == key and (r.level, r.problem) in wanted:
                 reused[(r.level, r.problem)] = r
+            else:
+                foreign.append(r.model_dump_json())
     check_only = not summary.parsed or (not summary.valid and not plan_invalid)
     order: list[tuple[str, Path]] = []
     jobs: list[_Job] = []
@@ -724,7 +753,8 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
                              pddl_text=pddl_text, pddl_file=pddl_file, roots=roots,
                              planner=planner, timeout=float(timeout), memory_mb=memory_mb,
                              check_only=check_only, key=key))
-    return _Prepared(summary, jobs, order, planner, float(timeout), roots, out, reused)
+    return _Prepared(summary, jobs, order, planner, float(timeout), roots, out, reused,
+                     list(dict.fromkeys(foreign)))
 
 
 def _assemble(prep: _Prepared, fresh: Mapping[int, ProblemResult], wall: float) -> Evaluation:
@@ -751,8 +781,12 @@ def _assemble(prep: _Prepared, fresh: Mapping[int, ProblemResult], wall: float) 
     ev = Evaluation(domain=prep.summary, planner=prep.planner, timeout=prep.timeout,
                     roots=prep.roots, results=results, sets=sets, wall=wall)
     if prep.out is not None:
-        # the journal, now complete, in the evaluation's fixed order
-        atomic_write_text(prep.out, "".join(r.model_dump_json() + "\n" for r in results))
+        # the journal, now complete, in the evaluation's fixed order (other evaluations' lines
+        # that shared the file follow, unchanged)
+        ours = {r.model_dump_json() for r in results}
+        atomic_write_text(prep.out, "".join(
+            [r.model_dump_json() + "\n" for r in results]
+            + [line + "\n" for line in prep.foreign if line not in ours]))
     return ev
 
 
@@ -861,3 +895,192 @@ def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
         mine = {j.index: fresh[j.index] for j in prep.jobs if j.index in fresh}
         evs.append(_assemble(prep, mine, wall))
     return evs
+
+
+# ----------------------------------------------------------------------------------------------
+# folders of generated domains
+
+
+_TASK_WORDS = {"withtask": "withTask", "notask": "noTask"}
+_EXAMPLE_WORDS = {"withexample": "withExample", "noexample": "noExample"}
+
+
+def parse_output_name(name: str) -> tuple[str, dict[str, str]] | None:
+    """The domain and factor levels encoded in a generated domain's file name
+    ``<domain>_<visual>_<model>_<withTask|noTask>_<withExample|noExample>.hddl`` (visual
+    ``null``: no visual input); ``None`` when the name does not follow the scheme.
+
+    >>> parse_output_name("blocksworld_null_claude_noTask_noExample.hddl")
+    ('blocksworld', {'tasks': 'noTask', 'visual': 'null', 'model': 'claude', 'example': 'noExample'})
+    """
+    from .config import VISUAL_LEVELS
+
+    stem = Path(name).name
+    for suffix in (".hddl", ".pddl"):
+        if stem.lower().endswith(suffix):
+            stem = stem[: -len(suffix)]
+    parts = stem.split("_")
+    if len(parts) < 5:
+        return None
+    tasks = _TASK_WORDS.get(parts[-2].casefold())
+    example = _EXAMPLE_WORDS.get(parts[-1].casefold())
+    if tasks is None or example is None:
+        return None
+    # the visual level is the first known level after the domain (domains may hold '_')
+    for i in range(1, len(parts) - 3):
+        visual = parts[i].casefold()
+        if visual in VISUAL_LEVELS:
+            model = "_".join(parts[i + 1: -2])
+            if not model:
+                return None
+            return "_".join(parts[:i]), {"tasks": tasks, "visual": visual, "model": model,
+                                         "example": example}
+    return None
+
+
+def discover_domain_files(problem_root: Path) -> tuple[Path | None, Path | None]:
+    """The annotated-tasks file and the PDDL domain beside a problem folder, as the study lays
+    them out (``<domain>/<name>_domain.pddl``, ``<domain>/<name>_predefined_tasks.pddl``,
+    ``<domain>/pddl_problems/<level>/``): each only when exactly one file fits."""
+    folders = [problem_root]
+    if problem_root.name == "pddl_problems" or any(
+            (problem_root / lv).is_dir() for lv in LEVELS):
+        folders.append(problem_root.parent)
+    for folder in folders:
+        files = sorted(p for p in folder.glob("*.pddl") if p.is_file()) if folder.is_dir() else []
+        tasks = [p for p in files if "task" in p.name.casefold()]
+        domains = [p for p in files if "domain" in p.name.casefold() and p not in tasks]
+        if tasks or domains:
+            return (tasks[0] if len(tasks) == 1 else None,
+                    domains[0] if len(domains) == 1 else None)
+    return None, None
+
+
+class DirEntry(_Model):
+    """One generated domain of a folder and its evaluation."""
+
+    file: str
+    domain: str
+    factors: dict[str, str]
+    evaluation: Evaluation
+
+
+class DirEvaluation(_Model):
+    entries: list[DirEntry]
+    #: files whose names do not encode the factors, or of domains without problem sets
+    skipped: dict[str, str] = Field(default_factory=dict)
+    wall: float = 0.0
+
+    def observations(self) -> list[Any]:
+        from .stats import Observation
+
+        return [Observation(domain=e.domain, factors=e.factors,
+                            n_tasks=e.evaluation.domain.n_tasks,
+                            n_methods=e.evaluation.domain.n_methods,
+                            success=e.evaluation.success, source=Path(e.file).name,
+                            valid=e.evaluation.domain.valid) for e in self.entries]
+
+    def table(self) -> str:
+        rows = [("file", "tasks", "methods", "valid", *(f"{lv}" for lv in LEVELS))]
+        for e in self.entries:
+            d = e.evaluation.domain
+            cells = []
+            for lv in LEVELS:
+                s = next((x for x in e.evaluation.sets if x.level == lv), None)
+                cells.append("-" if s is None or s.success_rate is None
+                             else f"{s.solved}/{s.counted}")
+            rows.append((Path(e.file).name, str(d.n_tasks), str(d.n_methods),
+                         "yes" if d.valid else "no", *cells))
+        widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+        return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip()
+                         for r in rows)
+
+
+def evaluate_dir(
+    folder: str | Path,
+    problems: Mapping[str, Any],
+    *,
+    tasks: Mapping[str, str | Path] | None = None,
+    pddl_domains: Mapping[str, str | Path] | None = None,
+    tasks_for: Literal["withTask", "all", "none"] = "withTask",
+    out: str | Path | None = None,
+    roots: RootsMode = "auto",
+    planner: Planner = "embedded",
+    timeout: float = 60,
+    jobs: int | None = None,
+    on_result: Callable[[str, ProblemResult], None] | None = None,
+) -> DirEvaluation:
+    """Evaluate every generated domain of ``folder`` whose file name encodes the factors.
+
+    ``problems`` maps a domain name (the file names' first part) to its problem sets, ``"*"``
+    to the sets of every domain.  ``tasks`` (annotated tasks per domain) go to the goal-problem
+    construction of the ``withTask`` domains only (``tasks_for``: ``"all"``, ``"none"``) — the
+    domains learned with the pre-defined tasks implement them; the others are evaluated through
+    the domain-independent wrapper.  ``pddl_domains`` decide which problems are flawed.  With
+    ``out``, journals go to ``out/journal/``, evaluations to ``out/evaluations/<stem>.json`` and
+    ``out/observations.json`` feeds ``vision2htn report``; a rerun reuses finished problems.
+
+    >>> ev = evaluate_dir("outputs-sample", {"blocksworld": "planning_files/blocksworld"})  # doctest: +SKIP
+    """
+    start = time.perf_counter()
+    root = Path(folder)
+    if not root.is_dir():
+        raise EvaluationError(f"{root}: not a folder")
+    out_dir = Path(out) if out is not None else None
+    tasks = dict(tasks or {})
+    pddl_domains = dict(pddl_domains or {})
+    skipped: dict[str, str] = {}
+    chosen: list[tuple[Path, str, dict[str, str]]] = []
+    for f in sorted(root.iterdir(), key=lambda p: _natural_key(p.name)):
+        if not f.is_file() or f.suffix.lower() != ".hddl":
+            continue
+        parsed = parse_output_name(f.name)
+        if parsed is None:
+            skipped[f.name] = ("the name does not follow <domain>_<visual>_<model>_"
+                               "<withTask|noTask>_<withExample|noExample>.hddl")
+            continue
+        name, factors = parsed
+        if name not in problems and "*" not in problems:
+            skipped[f.name] = f"no problem sets given for domain {name!r}"
+            continue
+        chosen.append((f, name, factors))
+    specs: list[EvalSpec] = []
+    for f, name, factors in chosen:
+        use_tasks = tasks_for == "all" or (tasks_for == "withTask"
+                                           and factors["tasks"] == "withTask")
+        specs.append(EvalSpec(
+            domain=f, problem_sets=problems.get(name, problems.get("*")),
+            tasks=(tasks.get(name) or tasks.get("*")) if use_tasks else None,
+            pddl_domain=pddl_domains.get(name) or pddl_domains.get("*"),
+            out=(out_dir / "journal" / f"{f.stem}.jsonl") if out_dir is not None else None,
+        ))
+
+    def progress(i: int, res: ProblemResult) -> None:
+        if on_result is not None:
+            on_result(chosen[i][0].name, res)
+
+    evs = evaluate_many(specs, roots=roots, planner=planner, timeout=timeout, jobs=jobs,
+                        on_result=progress)
+    entries = [DirEntry(file=str(f), domain=name, factors=factors, evaluation=ev)
+               for (f, name, factors), ev in zip(chosen, evs, strict=True)]
+    result = DirEvaluation(entries=entries, skipped=skipped, wall=time.perf_counter() - start)
+    if out_dir is not None:
+        for e in entries:
+            e.evaluation.write(out_dir / "evaluations" / f"{Path(e.file).stem}.json")
+        atomic_write_text(out_dir / "observations.json", json.dumps(
+            [o.model_dump(mode="json") for o in result.observations()], indent=1) + "\n")
+        atomic_write_text(out_dir / "evaluate-dir.json", result.model_dump_json(
+            indent=1, include={"skipped", "wall"}) + "\n")
+    return result
+
+
+class _CallableModule(types.ModuleType):
+    """Importing ``vision2htn.evaluate`` binds this module as the package's ``evaluate``
+    attribute, hiding the function of that name that ``vision2htn`` exports; calling the module
+    calls the function, so ``vision2htn.evaluate(...)`` works either way."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Evaluation:
+        return evaluate(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -33,7 +33,6 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import enum
-import inspect
 import json
 import shutil
 import sys
@@ -70,6 +69,7 @@ __all__ = [
     "LearnStatus",
     "Manifest",
     "RunSummary",
+    "TransientLearnError",
     "load_cell_results",
     "load_observations",
     "run_experiment",
@@ -112,6 +112,10 @@ class LearnOutcome(_Model):
     output_tokens: int = 0
     cost: float = 0.0
     wall: float = 0.0
+    #: the learner's own status (e.g. ``no_hddl``, ``learner_error``)
+    learner_status: str = ""
+    #: HTTP requests sent (0 when every reply came from the cache)
+    requests_sent: int = 0
     message: str = ""
 
 
@@ -225,78 +229,46 @@ def _now() -> str:
 # the default learner and evaluator
 
 
-def _usage_totals(result: Any) -> tuple[int, int, float]:
-    """Token counts and cost of a ``LearnResult`` (summed over its calls)."""
-    tin = tout = 0
-    cost = 0.0
-    usage = getattr(result, "usage", None)
-    if usage is not None:
-        tin = int(getattr(usage, "input_tokens", 0) or 0)
-        tout = int(getattr(usage, "output_tokens", 0) or 0)
-        cost = float(getattr(usage, "cost", 0.0) or getattr(result, "cost", 0.0) or 0.0)
-        return tin, tout, cost
-    for att in getattr(result, "attempts", ()) or ():
-        u = getattr(att, "usage", None)
-        if u is None:
-            continue
-        tin += int(getattr(u, "input_tokens", 0) or 0)
-        tout += int(getattr(u, "output_tokens", 0) or 0)
-        cost += float(getattr(u, "cost", 0.0) or getattr(att, "cost", 0.0) or 0.0)
-    return tin, tout, cost
+class TransientLearnError(RuntimeError):
+    """The learner could not reach its model (network, quota): the cell is not finished and
+    is retried when the experiment runs again."""
 
 
 def learn_with_vision2htn(req: LearnRequest) -> LearnOutcome:
-    """Run :func:`vision2htn.learn` for a cell and keep what the tables need."""
-    from .learn import learn
+    """Run :func:`vision2htn.learn` for a cell and keep what the tables need.
+
+    A provider error (network, rate limit, quota) raises :class:`TransientLearnError`, so the
+    cell stays unfinished; every other outcome — a valid or invalid domain, no HDDL in the
+    reply, a learner that cannot learn — is a finished cell.
+    """
+    from .learn import DEFAULT_EXAMPLE, learn
+    from .learn import LearnStatus as LS
 
     kwargs: dict[str, Any] = dict(req.options)
-    params = inspect.signature(learn).parameters
     if req.tasks is not None:
         kwargs["tasks"] = req.tasks
     if req.example:
-        if req.spec.example is not None:
-            kwargs["example"] = req.spec.example
-        else:
-            kwargs["example"] = _default_example(params)
-    kwargs["model"] = req.model
-    if "cache" in params and req.cache is not None:
-        kwargs["cache"] = req.cache
-    if "cache_mode" in params:
-        kwargs["cache_mode"] = req.cache_mode
-    if "seed" in params:
-        kwargs["seed"] = req.seed
-    if "out_dir" in params:
-        kwargs["out_dir"] = req.out_dir
+        kwargs["example"] = req.spec.example if req.spec.example is not None else DEFAULT_EXAMPLE
     start = time.perf_counter()
-    result = learn(req.demos, req.spec.domain, **kwargs)
+    result = learn(req.demos, req.spec.domain, model=req.model, cache=req.cache,
+                   cache_mode=req.cache_mode, out_dir=req.out_dir, seed=req.seed, **kwargs)
     wall = time.perf_counter() - start
-    text = getattr(result, "text", None) or getattr(result, "domain_text", None)
+    if result.status is LS.PROVIDER_ERROR:
+        raise TransientLearnError(result.message)
     domain_file: str | None = None
-    if text:
+    if result.domain_text:
         target = req.out_dir / "domain.hddl"
         if not target.exists():
+            text = result.domain_text
             atomic_write_text(target, text if text.endswith("\n") else text + "\n")
-        domain_file = str(target.relative_to(req.out_dir.parent))
-    valid = bool(getattr(result, "valid", False))
-    status = (LearnStatus.VALID if valid else LearnStatus.INVALID) if domain_file else \
-        LearnStatus.NO_DOMAIN
-    tin, tout, cost = _usage_totals(result)
-    attempts = getattr(result, "attempts", ()) or ()
-    return LearnOutcome(status=status, domain_file=domain_file, attempts=len(attempts),
-                        input_tokens=tin, output_tokens=tout, cost=cost, wall=wall,
-                        message=str(getattr(result, "message", "") or ""))
-
-
-def _default_example(params: Any) -> Any:
-    """The packaged few-shot example, as ``learn`` names it (``True`` lets learn pick its own)."""
-    with contextlib.suppress(ImportError, AttributeError):
-        from . import learn as learn_mod
-
-        for name in ("DEFAULT_EXAMPLE", "default_example"):
-            value = getattr(learn_mod, name, None)
-            if value is not None:
-                return value() if callable(value) else value
-    return "default"
+        domain_file = target.relative_to(req.out_dir.parent).as_posix()
+    status = (LearnStatus.VALID if result.status is LS.VALID else LearnStatus.INVALID) \
+        if domain_file else LearnStatus.NO_DOMAIN
+    return LearnOutcome(status=status, domain_file=domain_file, attempts=len(result.attempts),
+                        input_tokens=result.usage.input_tokens or 0,
+                        output_tokens=result.usage.output_tokens or 0,
+                        cost=result.cost_usd or 0.0, wall=wall, learner_status=result.status.value,
+                        requests_sent=result.requests_sent, message=result.message)
 
 
 def evaluate_cell(req: EvaluationRequest) -> Evaluation:

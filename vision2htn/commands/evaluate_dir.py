@@ -1,0 +1,159 @@
+"""``vision2htn evaluate-dir``: evaluate a folder of generated domains.
+
+File names encode the factors: ``<domain>_<visual>_<model>_<withTask|noTask>_<withExample|noExample>.hddl``
+(visual ``null``: no visual input).  Examples::
+
+    vision2htn evaluate-dir outputs-sample --problems planning_files -o eval/
+    vision2htn evaluate-dir out/ --problems blocksworld=bw/pddl_problems --tasks blocksworld=bw/tasks.pddl
+
+``--problems PATH`` is a folder holding one subfolder per domain (the study's
+``planning_files``), or a folder of level subfolders used for every domain; ``NAME=PATH`` gives
+one domain's sets.  Beside each domain's problems, its annotated tasks (``*task*.pddl``) and PDDL
+domain (``*domain*.pddl``) are found automatically unless ``--no-discover``.  Every problem of
+every domain shares one pool of planner processes.  With ``-o DIR`` the results are kept
+(a rerun reuses finished problems) and ``vision2htn report DIR`` makes the report.
+Exit status: 0 evaluated, 1 some problem ended in a planner error or a rejected plan, 2 usage
+or I/O error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from .evaluate import add_common
+
+NAME = "vision2htn evaluate-dir"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("folder", metavar="DIR", help="the folder of generated domains")
+    parser.add_argument("--problems", "-p", action="append", required=True, metavar="[NAME=]PATH",
+                        help="problem sets: a folder of domain folders or of level folders, or "
+                             "NAME=PATH for one domain (repeatable)")
+    parser.add_argument("--tasks", action="append", default=[], metavar="NAME=FILE",
+                        help="annotated tasks of a domain (repeatable)")
+    parser.add_argument("--pddl-domain", action="append", default=[], metavar="NAME=FILE",
+                        help="the PDDL domain of a domain's problems (repeatable)")
+    parser.add_argument("--tasks-for", choices=("withTask", "all", "none"), default="withTask",
+                        help="which generated domains get the annotated tasks for their goal "
+                             "problems (default: %(default)s)")
+    parser.add_argument("--no-discover", action="store_true",
+                        help="do not look for tasks and PDDL domains beside the problems")
+    add_common(parser)
+    parser.add_argument("--out", "-o", metavar="DIR", help="keep results, evaluations, observations")
+    parser.add_argument("--report", action="store_true", help="write report.md/.html into --out")
+    parser.add_argument("--quiet", "-q", action="store_true", help="no progress lines")
+
+
+def _pairs(values: list[str], what: str) -> dict[str, Path]:
+    out: dict[str, Path] = {}
+    for v in values:
+        name, sep, path = v.partition("=")
+        if not sep or not name or not path:
+            raise ValueError(f"{what} {v!r}: expected NAME=FILE")
+        out[name] = Path(path)
+    return out
+
+
+def resolve_problems(values: list[str], domains: set[str]) -> dict[str, Path]:
+    """Map domain names to problem roots from ``--problems`` values."""
+    from ..config import LEVELS
+
+    out: dict[str, Path] = {}
+    for v in values:
+        name, sep, path = v.partition("=")
+        if sep and name and path and not Path(v).exists():
+            out[name] = Path(path)
+            continue
+        root = Path(v)
+        if not root.is_dir():
+            raise ValueError(f"--problems {v!r}: not a folder")
+        if (root / "pddl_problems").is_dir() or any((root / lv).is_dir() for lv in LEVELS):
+            out["*"] = root
+            continue
+        found = [d for d in sorted(domains) if (root / d).is_dir()]
+        if not found:
+            raise ValueError(f"--problems {v!r}: holds neither level folders "
+                             f"({', '.join(LEVELS)}) nor folders named after the domains "
+                             f"({', '.join(sorted(domains)) or 'none found'})")
+        for d in found:
+            out[d] = root / d
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..evaluate import (
+        EvaluationError,
+        ProblemResult,
+        ProblemStatus,
+        discover_domain_files,
+        evaluate_dir,
+        parse_output_name,
+    )
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        print(f"{NAME}: not a folder: {folder}", file=sys.stderr)
+        return 2
+    if args.jobs is not None and args.jobs < 1:
+        print(f"{NAME}: --jobs must be at least 1", file=sys.stderr)
+        return 2
+    names = {p[0] for f in folder.glob("*.hddl") if (p := parse_output_name(f.name))}
+    try:
+        problems = resolve_problems(args.problems, names)
+        tasks = _pairs(args.tasks, "--tasks")
+        pddl = _pairs(args.pddl_domain, "--pddl-domain")
+    except ValueError as exc:
+        print(f"{NAME}: {exc}", file=sys.stderr)
+        return 2
+    if not args.no_discover:
+        for name, root in problems.items():
+            t, d = discover_domain_files(root)
+            if t is not None:
+                tasks.setdefault(name, t)
+            if d is not None:
+                pddl.setdefault(name, d)
+    for label, mapping in (("tasks", tasks), ("PDDL domain", pddl)):
+        for name, path in mapping.items():
+            if not path.is_file():
+                print(f"{NAME}: {label} file of {name!r} not found: {path}", file=sys.stderr)
+                return 2
+    counter = {"n": 0}
+    start = time.monotonic()
+
+    def progress(file: str, res: ProblemResult) -> None:
+        counter["n"] += 1
+        if not args.quiet:
+            print(f"[{counter['n']:>4}] {time.monotonic() - start:7.1f}s  {file:<58} "
+                  f"{res.level:<12} {res.name:<40} {res.status.value}", file=sys.stderr,
+                  flush=True)
+
+    sets: dict[str, Any] = dict(problems)
+    try:
+        result = evaluate_dir(folder, sets, tasks=tasks, pddl_domains=pddl,
+                              tasks_for=args.tasks_for, out=args.out, roots=args.roots,
+                              planner=args.planner, timeout=args.timeout, jobs=args.jobs,
+                              on_result=progress)
+    except EvaluationError as exc:
+        print(f"{NAME}: {exc}", file=sys.stderr)
+        return 2
+    for f, why in result.skipped.items():
+        print(f"{NAME}: skipped {f}: {why}", file=sys.stderr)
+    print(result.table())
+    print(f"{len(result.entries)} domain(s), "
+          f"{sum(len(e.evaluation.results) for e in result.entries)} problem(s) in "
+          f"{result.wall:.1f} s")
+    if args.report:
+        if not args.out:
+            print(f"{NAME}: --report needs --out", file=sys.stderr)
+            return 2
+        from ..report import write_report
+
+        files = write_report(args.out)
+        print(f"report: {files.markdown} {files.html}")
+    bad = {ProblemStatus.ERROR, ProblemStatus.PLAN_REJECTED}
+    return 1 if any(r.status in bad for e in result.entries for r in e.evaluation.results) else 0
