@@ -327,3 +327,14 @@ def test_repeated_repair_prompts_replay_deterministically(server: FakeLLMServer,
     b = run(server, tmp_path, max_repairs=3)
     assert len(server.requests) == 4 and b.requests_sent == 0
     assert [x.prompt_digest for x in a.attempts] == [x.prompt_digest for x in b.attempts]
+
+
+def test_flawed_tasks_file_is_reported_not_fatal(server: FakeLLMServer, tmp_path: Path) -> None:
+    flawed = tmp_path / "tasks.pddl"
+    flawed.write_text((BW / "tasks.pddl").read_text().replace(":parameters", ":parameter", 1))
+    server.push(text(GOOD))
+    lines: list[str] = []
+    r = run(server, tmp_path, tasks=flawed, progress=lines.append)
+    assert r.status is LearnStatus.VALID
+    assert any("H006" in n for n in r.input_notes) and any("H006" in line for line in lines)
+    assert "make-on-table" in server.requests[0].text

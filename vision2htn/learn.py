@@ -214,6 +214,8 @@ class LearnResult(BaseModel):
     #: HTTP requests sent by this run (0 when every reply came from the cache)
     requests_sent: int = 0
     frames: FramesInfo = FramesInfo()
+    #: problems found in the inputs (e.g. the tasks file's typos), which did not stop the run
+    input_notes: list[str] = Field(default_factory=list)
     settings: dict[str, Any] = Field(default_factory=dict)
     started_at: str = ""
     wall_time_s: float = 0.0
@@ -511,7 +513,7 @@ def _read_tasks(
     if not isinstance(parsed.node, TaskAnnotations):
         raise LearnError(f"no annotated tasks in {label}:\n{parsed.report.to_text(summary=False)}")
     # real task files have flaws (typos, undeclared types): keep what could be read, say so
-    problems = [str(d) for d in parsed.report.errors]
+    problems = [str(d) for d in parsed.report if d.severity.value != "info"]
     return parsed.node, text, problems
 
 
@@ -678,6 +680,7 @@ def learn(
                 "jpeg_quality": jpeg_quality,
             },
         )
+        result.input_notes = [f"tasks: {p}" for p in task_problems]
         out = Path(out_dir) if out_dir is not None else None
 
         def record(att: Attempt, prompt: Prompt | None, checked: _Checked | None) -> None:
