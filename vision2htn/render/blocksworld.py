@@ -287,12 +287,13 @@ class BlocksworldRenderer(Renderer):
     """Draws Blocksworld problems (see the module documentation for the look)."""
 
     name = "blocksworld"
+    version = 2
 
     #: seconds per motion phase: travel (plus per screen width), lower/lift (plus per screen
     #: height), grasp/release
-    TRAVEL = (0.4, 0.8)
-    VERTICAL = (0.35, 0.6)
-    GRASP = 0.3
+    TRAVEL = (0.3, 0.7)
+    VERTICAL = (0.3, 0.5)
+    GRASP = 0.2
 
     @classmethod
     def detect(cls, domain: Domain) -> bool:

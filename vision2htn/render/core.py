@@ -73,6 +73,8 @@ class Renderer(abc.ABC):
 
     #: the registry key
     name: ClassVar[str]
+    #: bumped whenever the look changes, so saved demonstrations know they are out of date
+    version: ClassVar[int] = 1
 
     def __init__(
         self,

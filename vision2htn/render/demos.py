@@ -33,7 +33,14 @@ from pydantic import BaseModel, ConfigDict
 
 import hddl
 
-from .core import DEFAULT_FPS, DEFAULT_HOLD, DEFAULT_SIZE, render_plan
+from .core import (
+    DEFAULT_FPS,
+    DEFAULT_HOLD,
+    DEFAULT_SIZE,
+    detect_renderer,
+    get_renderer,
+    render_plan,
+)
 from .state import RenderError
 
 __all__ = [
@@ -210,7 +217,11 @@ def make_demos(
     except hddl.ParseError as exc:
         raise RenderError(f"cannot read the example {ex}:\n{exc}") from None
 
-    settings = json.dumps({"size": list(size), "fps": fps, "hold": hold}, sort_keys=True)
+    drawer = get_renderer(detect_renderer(domain))
+    settings = json.dumps(
+        {"size": list(size), "fps": fps, "hold": hold, "renderer": [drawer.name, drawer.version]},
+        sort_keys=True,
+    )
     shared = "".join(_sha(p) for p in (pddl_domain, reference, tasks if tasks.is_file() else None))
     result = DemosResult(ex, out_dir)
     entries: dict[str, DemoEntry] = {}
