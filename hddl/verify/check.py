@@ -22,6 +22,7 @@ down, which finds an assignment whenever one exists.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Generator, Iterator
 from dataclasses import dataclass, field
@@ -54,7 +55,7 @@ from ..ast import (
     key,
 )
 from ..diagnostics import Diagnostic, Related, Report
-from ..source import Span
+from ..source import Source, Span
 from .world import StateLog, Unbound, World
 
 __all__ = ["verify"]
@@ -928,7 +929,14 @@ class _Checker:
     def run(self) -> Report:
         self.simulate()
         self.hierarchy()
-        return Report(self.diags, dict(self.sources))
+        sources = dict(self.sources)
+        # snippets for findings located in the domain or problem file (e.g. an unreached goal)
+        for d in self.diags:
+            f = d.span.file if d.span is not None else None
+            if f is not None and f not in sources and os.path.isfile(f):
+                with contextlib.suppress(OSError):
+                    sources[f] = Source.from_path(f)
+        return Report(self.diags, sources)
 
 
 def _unify(t: Term, value: str, binding: dict[str, str]) -> bool:
