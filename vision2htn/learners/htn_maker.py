@@ -286,7 +286,7 @@ class HTNMakerOptions:
     """Bounds that keep the learned domain small."""
 
     #: the most subtasks a learned method may have
-    max_subtasks: int = 6
+    max_subtasks: int = 4
     #: the most steps a regression may look back over
     max_lookback: int = 40
     extra: dict[str, Any] = field(default_factory=dict)
@@ -352,6 +352,19 @@ class _Session:
                         inst = _Instance(task, args, cand.start, j)
                         if inst not in instances:
                             instances.append(inst)
+
+    @staticmethod
+    def _achieves_own(goal: set[Literal], args: tuple[str, ...], start: frozenset[GroundAtom]) -> bool:
+        """A method must make true some goal literal about the task's own arguments.
+
+        Without this rule a task such as ``make-clear ?b`` with effect ``(and (clear ?b)
+        (hand-empty))`` would "become true" for every block that was clear already whenever the
+        hand is emptied, and each such point would give a method that does nothing for ``?b``.
+        """
+        own = [lit for lit in goal if set(lit[2]) & set(args)]
+        if not own:
+            return True
+        return any(((p, a) in start) != pos for pos, p, a in own)
 
     def _groundings(
         self, task: Task, sch: _Schemas, now: frozenset[GroundAtom], before: frozenset[GroundAtom]
@@ -464,7 +477,12 @@ class _Session:
                     p = chosen.start
                 else:
                     p -= 1
-                if steps and _holds_literals(needed, states[p]) and _holds_literals(own_pre, states[p]):
+                if (
+                    steps
+                    and _holds_literals(needed, states[p])
+                    and _holds_literals(own_pre, states[p])
+                    and self._achieves_own(goal, args, states[p])
+                ):
                     sig = (tuple(steps), frozenset(needed | own_pre))
                     if sig not in seen:
                         seen.add(sig)
