@@ -338,3 +338,10 @@ def test_flawed_tasks_file_is_reported_not_fatal(server: FakeLLMServer, tmp_path
     assert r.status is LearnStatus.VALID
     assert any("H006" in n for n in r.input_notes) and any("H006" in line for line in lines)
     assert "make-on-table" in server.requests[0].text
+
+
+def test_importing_learn_keeps_hddl_validate_callable() -> None:
+    """``hddl.validate`` is a function and a subpackage: importing the learning loop must not
+    leave the module object in ``hddl.validate`` for everyone else in the process."""
+    code = "import vision2htn.learn, hddl, sys; sys.exit(0 if callable(hddl.validate) else 1)"
+    assert subprocess.run([sys.executable, "-c", code], timeout=60).returncode == 0

@@ -7,7 +7,6 @@ from pathlib import Path
 import pytest
 
 import hddl
-from hddl.validate import validate
 from vision2htn.cli import main
 from vision2htn.prompts import (
     TEMPLATES,
@@ -93,7 +92,9 @@ def test_prompt_digest_depends_on_frames() -> None:
 
 def test_shipped_example_is_valid_hddl() -> None:
     ex = load_example("search-and-rescue")
-    report = validate(ex.hddl, against=ex.pddl)
+    from vision2htn.learn import validate_domain
+
+    report = validate_domain(ex.hddl, against=hddl.parse_domain(ex.pddl))
     assert report.ok, report.to_text()
     assert hddl.parse_domain(ex.hddl).name == "search-and-rescue"
 

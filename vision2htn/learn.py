@@ -36,10 +36,6 @@ import hddl
 from hddl import Domain, Report, TaskAnnotations
 from hddl.parsing import extract as extract_hddl
 
-# ``hddl.validate`` is both a subpackage and the function it exports; once the subpackage is
-# imported the attribute is the module, so take the function from it directly
-from hddl.validate import validate as validate_domain
-
 from .cache import CacheMode, ReplyCache
 from .learners import LearnerNotAvailable, get_learner, is_learner_spec
 from .prompts import (
@@ -443,6 +439,21 @@ def _check_reply(
             report = report.merge(_external(name, text))
     status = AttemptStatus.VALID if report.ok else AttemptStatus.INVALID
     return _Checked(status, text, domain, report, merged)
+
+
+def validate_domain(domain: Domain | str, *, against: Domain, strict: bool = False) -> Report:
+    """``hddl.validate`` through the public lazy attribute.
+
+    ``hddl.validate`` is also the name of the subpackage that defines the function: importing
+    the subpackage directly (``from hddl.validate import ...``) would leave the module object in
+    that attribute for every other user of ``hddl.validate(...)`` in the process, so the
+    function is looked up here, at call time.
+    """
+    fn: Any = hddl.validate
+    if not callable(fn):  # someone imported the subpackage first
+        fn = fn.validate
+    report: Report = fn(domain, against=against, strict=strict)
+    return report
 
 
 def _external(name: str, text: str) -> Report:
