@@ -394,3 +394,9 @@ def test_planner_plans_verify_and_their_mutations_do_not(folder: str, domain: st
     report = hddl.verify(d, p, "\n".join(mutated))
     assert [x.code for x in report.errors] == ["H910"]
     assert report.errors[0].span is not None and report.errors[0].span.line == first + 1
+
+
+def test_panda_top_task_stands_for_the_initial_network() -> None:
+    text = _replace("root 7 6", "root 20\n20 __top -> __top_method 7 6")
+    report = hddl.verify(DOMAIN, PROBLEM, text)
+    assert report.ok, report.to_text()

@@ -373,10 +373,11 @@ class _Checker:
             return
         roots = list(plan.roots)
         # a single PANDA-style artificial top task stands for the initial network
+        top_id: int | None = None
         if len(roots) == 1 and roots[0] in self.nodes:
             top = self.nodes[roots[0]]
-            if not top.primitive and key(top.name) == "__top":
-                assert isinstance(top.line, Decomposition)
+            if isinstance(top.line, Decomposition) and key(top.name) == "__top":
+                top_id = top.id
                 roots = list(top.line.children)
         root_span = self._root_span()
         # references: each id exactly once
@@ -385,7 +386,7 @@ class _Checker:
         for r in roots:
             self._reference(r, None, root_span, refs, owner)
         for d in plan.decompositions:
-            if self.nodes.get(d.id) is None or self.nodes[d.id].line is not d:
+            if self.nodes.get(d.id) is None or self.nodes[d.id].line is not d or d.id == top_id:
                 continue
             for c in d.children:
                 if c == d.id:
@@ -404,9 +405,7 @@ class _Checker:
             if isinstance(line, Decomposition):
                 todo.extend(c for c in line.children if c in self.nodes and owner.get(c) == i)
         for i, node in sorted(self.nodes.items(), key=lambda kv: kv[1].pos if kv[1].primitive else 10**9 + kv[0]):
-            if i in reached or (i in roots):
-                continue
-            if key(node.name) == "__top" and not node.primitive:
+            if i in reached or i in roots or i == top_id:
                 continue
             if self._on_cycle(i, owner):
                 self.error("H918", f"{node.describe()} is (indirectly) its own subtask", node.span)
@@ -420,7 +419,7 @@ class _Checker:
         applied: dict[int, _Applied] = {}
         for d in plan.decompositions:
             line_node = self.nodes.get(d.id)
-            if line_node is None or line_node.line is not d:
+            if line_node is None or line_node.line is not d or d.id == top_id:
                 continue
             applied[d.id] = self._check_application(line_node, d)
         top_app = self._check_roots(roots, root_span)
