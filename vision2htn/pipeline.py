@@ -1,0 +1,171 @@
+"""The whole pipeline on one example folder: demonstrations → learning → evaluation → report.
+
+This is the project's main job (``vision2htn run examples/blocksworld``).  With the default
+learner, ``htn-maker``, it needs no model and no network: the demonstrations' frames are
+perceived into traces (Blocksworld from pixels, Overcooked from the renderer's ``trace.json``),
+HTN-Maker learns methods for the example's annotated tasks, the learned domain is validated and
+evaluated on every problem set of the example, and a Markdown and HTML report is written.
+
+An example folder holds ``domain.pddl``, ``tasks.pddl``, ``problems/{basic,intermediate,hard}/``
+and ``demos/<level>/<problem>/demo.mp4`` (rendered on the fly when missing).
+
+>>> from vision2htn.pipeline import run_example
+>>> result = run_example("examples/blocksworld", "runs/blocksworld")  # doctest: +SKIP
+>>> result.evaluation.success_rate("hard")  # doctest: +SKIP
+1.0
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .evaluate import Evaluation, atomic_write_text, evaluate
+from .learn import LearnResult, learn
+from .report import ReportFiles, write_report
+
+__all__ = ["PipelineError", "PipelineResult", "run_example"]
+
+LEVELS = ("basic", "intermediate", "hard")
+
+
+class PipelineError(ValueError):
+    """The folder is not an example, or a stage could not run; the message says which."""
+
+
+@dataclass
+class PipelineResult:
+    """What :func:`run_example` produced, and where it wrote it."""
+
+    out_dir: Path
+    demos: list[Path]
+    learn: LearnResult
+    evaluation: Evaluation | None
+    report: ReportFiles | None
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.learn.valid and self.evaluation is not None
+
+
+def _videos(folder: Path) -> list[Path]:
+    return sorted(folder.glob("*/demo.mp4"), key=lambda p: p.parent.name)
+
+
+def _demos(example: Path, out: Path, levels: Sequence[str], say: Callable[[str], None]) -> list[Path]:
+    """The demonstration videos of the given levels; rendered into ``out/demos`` if the example
+    ships none (a fresh clone ships them; a user's own example may not)."""
+    found: list[Path] = []
+    missing = []
+    for level in levels:
+        vids = _videos(example / "demos" / level)
+        if vids:
+            found.extend(vids)
+        else:
+            missing.append(level)
+    if missing:
+        from .render.demos import make_demos
+
+        say(f"rendering demonstrations for {', '.join(missing)} ...")
+        target = out / "demos"
+        make_demos(example, out=target, counts={lv: (None if lv in missing else 0) for lv in LEVELS})
+        for level in missing:
+            found.extend(_videos(target / level))
+    if not found:
+        raise PipelineError(f"{example}: no demonstrations for level(s) {', '.join(levels)}")
+    return found
+
+
+def run_example(
+    example: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    *,
+    model: str = "htn-maker",
+    levels: Sequence[str] = ("basic",),
+    timeout: float = 60,
+    jobs: int | None = None,
+    cache: str | os.PathLike[str] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> PipelineResult:
+    """Run demonstrations → frames → traces → learner → validation → evaluation → report.
+
+    ``levels``: which demonstrations to learn from (the study's visual-input levels).
+    ``model``: ``htn-maker`` (offline) or any provider spec of :func:`vision2htn.learn`.
+    Writes ``out_dir/learn/`` (the learning run folder), ``out_dir/evaluation.json`` and
+    ``evaluation.jsonl``, ``out_dir/report.md`` and ``report.html``, and ``out_dir/pipeline.json``.
+    """
+    say = progress or (lambda _msg: None)
+    ex = Path(example)
+    out = Path(out_dir)
+    for name in ("domain.pddl", "problems"):
+        if not (ex / name).exists():
+            raise PipelineError(f"{ex} is not an example folder: {name} is missing")
+    bad = [lv for lv in levels if lv not in LEVELS]
+    if bad:
+        raise PipelineError(f"unknown level(s) {', '.join(bad)}: use {', '.join(LEVELS)}")
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = ex / "tasks.pddl"
+    seconds: dict[str, float] = {}
+
+    t0 = time.perf_counter()
+    demos = _demos(ex, out, levels, say)
+    seconds["demos"] = time.perf_counter() - t0
+    say(f"{len(demos)} demonstration(s): {', '.join(p.parent.name for p in demos)}")
+
+    t0 = time.perf_counter()
+    say(f"learning with {model} ...")
+    learned = learn(
+        [str(p) for p in demos],
+        ex / "domain.pddl",
+        tasks=tasks if tasks.is_file() else None,
+        model=model,
+        out_dir=out / "learn",
+        cache=cache,
+    )
+    seconds["learn"] = time.perf_counter() - t0
+    say(f"learned: {learned.message}")
+
+    evaluation: Evaluation | None = None
+    report: ReportFiles | None = None
+    domain_file = out / "learn" / "domain.hddl"
+    if learned.valid and domain_file.is_file():
+        t0 = time.perf_counter()
+        say("evaluating on the example's problem sets ...")
+        evaluation = evaluate(
+            domain_file,
+            ex / "problems",
+            tasks=tasks if tasks.is_file() else None,
+            timeout=timeout,
+            jobs=jobs,
+            out=out / "evaluation.jsonl",
+            pddl_domain=ex / "domain.pddl",
+        )
+        atomic_write_text(out / "evaluation.json", evaluation.model_dump_json(indent=1) + "\n")
+        seconds["evaluate"] = time.perf_counter() - t0
+        for level in LEVELS:
+            rate = evaluation.success_rate(level)
+            if rate is not None:
+                say(f"  {level}: {rate:.0%} solved")
+        t0 = time.perf_counter()
+        report = write_report(out)
+        seconds["report"] = time.perf_counter() - t0
+        say(f"report: {report.markdown} and {report.html}")
+    record = {
+        "example": str(ex),
+        "model": model,
+        "levels": list(levels),
+        "demos": [str(p) for p in demos],
+        "learn_status": learned.status.value,
+        "valid": learned.valid,
+        "success": (
+            {lv: evaluation.success_rate(lv) for lv in LEVELS} if evaluation is not None else None
+        ),
+        "seconds": seconds,
+    }
+    atomic_write_text(out / "pipeline.json", json.dumps(record, indent=1, sort_keys=True) + "\n")
+    return PipelineResult(out, demos, learned, evaluation, report, seconds)
