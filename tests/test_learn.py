@@ -17,7 +17,7 @@ import pytest
 from fake_llm_server import FakeLLMServer, error, text
 
 import hddl
-from vision2htn.learn import LearnError, LearnStatus, learn, merge
+from vision2htn.learn import LearnError, LearnResult, LearnStatus, learn, merge
 from vision2htn.transport import Transport
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -88,6 +88,9 @@ def test_broken_then_fixed_is_repaired_over_http(server: FakeLLMServer, tmp_path
     assert hddl.parse_domain(r.domain_text).name == "blocksworld"
     assert r.usage.input_tokens == 2400 and r.cost_usd is not None and r.cost_usd > 0
     assert r.requests_sent == 2 and r.learner == "model" and r.model == "openai:gpt-4o"
+    loaded = LearnResult.load(out)
+    assert loaded.status is LearnStatus.VALID and loaded.domain == r.domain
+    assert loaded.attempts == r.attempts
     saved = json.loads((out / "run.json").read_text())
     assert saved["status"] == "valid" and len(saved["attempts"]) == 2
     assert (out / "domain.hddl").read_text() == r.domain_text

@@ -241,6 +241,22 @@ class LearnResult(BaseModel):
             return f"{self.status.value}: {last.errors} error(s) after {len(self.attempts)} attempt(s)"
         return self.status.value
 
+    @classmethod
+    def load(cls, run_dir: str | os.PathLike[str]) -> LearnResult:
+        """Read a run folder's ``run.json`` (and parse its ``domain_text`` into ``domain``).
+
+        >>> LearnResult.load("no/such/run")  # doctest: +IGNORE_EXCEPTION_DETAIL
+        Traceback (most recent call last):
+        FileNotFoundError: ...
+        """
+        path = Path(run_dir) / "run.json"
+        result = cls.model_validate_json(path.read_text("utf-8"))
+        if result.domain_text:
+            parsed = hddl.load(result.domain_text, kind="domain")
+            if isinstance(parsed.node, Domain):
+                result.domain = parsed.node
+        return result
+
     def save(self, out_dir: str | os.PathLike[str]) -> Path:
         """Write ``domain.hddl`` (when there is a domain) and ``run.json`` atomically."""
         out = Path(out_dir)
