@@ -34,7 +34,7 @@ import itertools
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Union
+from typing import Any, Union
 
 from . import ast
 from .ast import key
@@ -61,7 +61,8 @@ class GroundTimeout(Exception):
 
 # A ground formula that is not a plain conjunction of literals: ("and"|"or", parts) or a literal
 # ("lit", bit, positive).  Plain conjunctions are kept as two bit masks instead (the fast path).
-GF = Union[bool, tuple[str, int, bool], tuple[str, tuple["GF", ...]]]
+#: typed loosely (``tuple[Any, ...]``): a precise recursive union costs more casts than it saves
+GF = Union[bool, tuple[Any, ...]]  # noqa: UP007
 
 
 def eval_formula(f: GF, state: int) -> bool:
@@ -304,8 +305,8 @@ class _Grounder:
         self.predicates = {key(p.name): p for p in domain.predicates}
         # static predicates: never in an action effect
         changed: set[str] = set()
-        for a in domain.actions:
-            for atom, _ in _effect_atoms(a.effect):
+        for act in domain.actions:
+            for atom, _ in _effect_atoms(act.effect):
                 changed.add(key(atom.predicate))
         self.fluent_preds = changed
         self.init_facts: dict[str, set[tuple[int, ...]]] = {}
@@ -397,7 +398,7 @@ class _Grounder:
                     return
                 for combo in itertools.product(*(domains[i] for i in free)):
                     clock.tick()
-                    for i, v in zip(free, combo):
+                    for i, v in zip(free, combo, strict=True):
                         binding[i] = v
                     yield tuple(binding)
                 for i in free:
@@ -536,6 +537,22 @@ def _formula_vars(f: ast.Formula | None) -> set[str]:
         elif isinstance(x, ast.When):
             todo.extend((x.condition, x.effect))
     return out
+
+
+def _sortof_test(
+    pos: int, members: frozenset[int], neg: bool
+) -> Callable[[tuple[int, ...]], bool]:
+    def test(b: tuple[int, ...]) -> bool:
+        return ((b[pos] if pos >= 0 else -1 - pos) in members) == neg
+
+    return test
+
+
+def _false_test(fn: Callable[[tuple[int, ...]], GF]) -> Callable[[tuple[int, ...]], bool]:
+    def test(b: tuple[int, ...]) -> bool:
+        return fn(b) is False
+
+    return test
 
 
 def _const_true(_: tuple[int, ...]) -> GF:
@@ -720,17 +737,14 @@ class _Instantiator:
             ):
                 members = self.g.type_sets.get(key(f.args[1].name), frozenset())
                 (t0,) = self.g.compile_terms(f.args[:1], vindex, where)
-                p0 = t0[1] if t0[0] == "v" else -1 - t0[1]
-                tests.append(
-                    lambda b, p0=p0, members=members, neg=neg: (
-                        (b[p0] if p0 >= 0 else -1 - p0) in members
-                    )
-                    == neg
-                )
+                tests.append(_sortof_test(t0[1] if t0[0] == "v" else -1 - t0[1], members, neg))
             else:
-                fn = self.compile(part, vindex, len(m.parameters), where)
-                tests.append(lambda b, fn=fn: fn(b) is False)
-        return lambda b: any(t(b) for t in tests)
+                tests.append(_false_test(self.compile(part, vindex, len(m.parameters), where)))
+
+        def violated(b: tuple[int, ...]) -> bool:
+            return any(t(b) for t in tests)
+
+        return violated
 
     def _expand(
         self, params: Sequence[ast.Parameter], env: dict[str, int]
@@ -738,7 +752,7 @@ class _Instantiator:
         doms = [self.g.domain_of(p.type) for p in params]
         for combo in itertools.product(*doms):
             e = dict(env)
-            for p, v in zip(params, combo):
+            for p, v in zip(params, combo, strict=True):
                 e[key(p.name)] = v
             yield e
 
@@ -920,7 +934,7 @@ def ground(
         rel = task_rel.setdefault(key(a.name), _Relation())
         for b in sorted(bindings[ai]):
             g.clock.tick()
-            env = dict(zip(la.var_keys, b))
+            env = dict(zip(la.var_keys, b, strict=True))
             pre = _masks(inst.formula(a.precondition, env, where))
             if pre is None:
                 continue
@@ -933,9 +947,9 @@ def ground(
                     add |= ad
                     delete |= de
                 else:
-                    m = _masks(c)
-                    if m is not None:
-                        conds.append((*m, ad, de))
+                    cm = _masks(c)
+                    if cm is not None:
+                        conds.append((*cm, ad, de))
             action_index[(key(a.name), b)] = len(actions)
             actions.append(
                 GroundAction(
@@ -994,11 +1008,11 @@ def ground(
                 )
             # a head variable must also admit the task parameter's type
             head = g.compile_terms(m.task_args, vindex, where)
-            for ct, tp in zip(head, t.parameters):
+            for ct, tp in zip(head, t.parameters, strict=True):
                 if ct[0] == "v":
                     allowed = set(g.domain_of(tp.type))
                     domains[ct[1]] = tuple(o for o in domains[ct[1]] if o in allowed)
-        lits: list[_Literal] = []
+        mlits: list[_Literal] = []
         sub_terms: list[tuple[str, tuple[CTerm, ...]]] = []
         compound: set[str] = set()
         for st in m.network.subtasks:
@@ -1012,11 +1026,13 @@ def ground(
                 )
             terms = g.compile_terms(st.args, vindex, where)
             sub_terms.append((k, terms))
-            lits.append(_Literal(k, terms))
+            mlits.append(_Literal(k, terms))
             if k in g.tasks:
                 compound.add(k)
-        for at in _positive_atoms(m.precondition):
-            lits.append(_Literal(key(at.predicate), g.compile_terms(at.args, vindex, where)))
+        for patom in _positive_atoms(m.precondition):
+            mlits.append(
+                _Literal(key(patom.predicate), g.compile_terms(patom.args, vindex, where))
+            )
         order, preds = _network_preds(m.network, where)
         sub_terms = [sub_terms[i] for i in order]
         total_order = total_order and preds is None
@@ -1024,13 +1040,13 @@ def ground(
         used = _formula_vars(m.precondition) | _formula_vars(m.network.constraints)
         used |= {key(t.name) for t in m.task_args if isinstance(t, ast.Var)}
         used |= {key(t.name) for st in m.network.subtasks for t in st.args if isinstance(t, ast.Var)}
-        for vi, vk in enumerate(var_keys):
-            if vk not in used and vindex[vk] == vi:
-                domains[vi] = domains[vi][:1]
+        for idx, vk in enumerate(var_keys):
+            if vk not in used and vindex[vk] == idx:
+                domains[idx] = domains[idx][:1]
         pre_fn = inst.compile(m.precondition, vindex, len(var_keys), where)
         cons_fn = inst.compile_constraints(m, vindex, where)
         lms.append(
-            _LM(m, var_keys, domains, lits, head, sub_terms, preds, compound, pre_fn, cons_fn)
+            _LM(m, var_keys, domains, mlits, head, sub_terms, preds, compound, pre_fn, cons_fn)
         )
 
     rels: dict[str, _Relation] = dict(facts)
@@ -1240,7 +1256,10 @@ def _prune(model: GroundModel) -> GroundModel:
                         alive[t] = False
                         dead.append(t)
 
-    kill([na + ti for ti in range(nt) if live_count[ti] == 0 and not alive.__setitem__(na + ti, False)])
+    unrefinable = [na + ti for ti in range(nt) if live_count[ti] == 0]
+    for x in unrefinable:
+        alive[x] = False
+    kill(unrefinable)
     while True:
         # relaxed reachability of the live actions from the initial state
         reached = model.init
@@ -1311,8 +1330,8 @@ def _prune(model: GroundModel) -> GroundModel:
     for i in range(nt):
         if alive_t[i] or i == 0:
             tmap[i] = len(tasks)
-            t = model.tasks[i]
-            tasks.append(GroundTask(t.name, t.args))
+            old = model.tasks[i]
+            tasks.append(GroundTask(old.name, old.args))
     new_na = len(actions)
 
     def remap(s: int) -> int:
@@ -1322,9 +1341,11 @@ def _prune(model: GroundModel) -> GroundModel:
     for mi, m in enumerate(model.methods):
         if not alive_m[mi]:
             continue
-        nm = GroundMethod(m.name, remap(m.task), tuple(remap(s) for s in m.subtasks), m.preds, m.args)
-        tasks[nm.task - new_na].methods.append(len(methods))
-        methods.append(nm)
+        gm = GroundMethod(
+            m.name, remap(m.task), tuple(remap(s) for s in m.subtasks), m.preds, m.args
+        )
+        tasks[gm.task - new_na].methods.append(len(methods))
+        methods.append(gm)
     model.actions = actions
     model.tasks = tasks
     model.methods = methods

@@ -187,8 +187,8 @@ LAMPS = ("l1", "l2", "l3")
 def test_wrapper_property(init: list[bool], goal: list[bool | None]) -> None:
     """Any lamp goal is reachable by toggling: always SOLVED, and the plan verifies."""
     d = hddl.parse_domain(FIX / "wrapper-domain.hddl")
-    facts = " ".join(f"({'on' if v else 'off'} {n})" for n, v in zip(LAMPS, init))
-    goals = " ".join(f"({'on' if v else 'off'} {n})" for n, v in zip(LAMPS, goal) if v is not None)
+    facts = " ".join(f"({'on' if v else 'off'} {n})" for n, v in zip(LAMPS, init, strict=True))
+    goals = " ".join(f"({'on' if v else 'off'} {n})" for n, v in zip(LAMPS, goal, strict=True) if v is not None)
     p = hddl.parse_problem(
         f"(define (problem w) (:domain wrapper) (:objects l1 l2 l3 - lamp)"
         f" (:htn :ordered-subtasks (achieve-goals)) (:init {facts}) (:goal (and {goals})))"

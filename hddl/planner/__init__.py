@@ -17,11 +17,12 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..diagnostics import ParseError
 from ..ast import Decomposition, Domain, Plan, PlanStep, Problem
-from ..ground import PREC_PREFIX, GroundError, GroundModel, GroundTimeout, ground
+from ..diagnostics import ParseError
+from ..ground import GroundError, GroundModel, GroundTimeout, ground
 from .result import PlanResult, PlanStats, PlanStatus
-from .search import Limits, Op, Outcome, search as _search
+from .search import Limits, Op, Outcome
+from .search import search as _search
 
 __all__ = ["PlanResult", "PlanStats", "PlanStatus", "build_plan", "plan"]
 
@@ -138,7 +139,7 @@ def build_plan(model: GroundModel, ops: list[Op], total_order: bool) -> Plan:
                 m = model.methods[mi]
                 kids = tuple(range(counter, counter + len(m.subtasks)))
                 counter += len(kids)
-                for k, s in zip(kids, m.subtasks):
+                for k, s in zip(kids, m.subtasks, strict=True):
                     task_of[k] = s
                 decs.append((occ, mi, kids))
                 front[0:0] = kids
@@ -152,7 +153,7 @@ def build_plan(model: GroundModel, ops: list[Op], total_order: bool) -> Plan:
                 assert len(op) == 4
                 _, occ, mi, kids = op
                 m = model.methods[mi]
-                for k, s in zip(kids, m.subtasks):
+                for k, s in zip(kids, m.subtasks, strict=True):
                     task_of[k] = s
                 decs.append((occ, mi, kids))
     ids: dict[int, int] = {}
@@ -176,7 +177,3 @@ def build_plan(model: GroundModel, ops: list[Op], total_order: bool) -> Plan:
         t = model.tasks[task_of[occ] - na]
         out_decs.append(Decomposition(ids[occ], t.name, t.args, model.methods[mi].name, visible))
     return Plan(tuple(out_steps), roots, tuple(out_decs))
-
-
-# re-exported for the hidden-action convention in tools that read ground models
-_ = PREC_PREFIX

@@ -71,11 +71,12 @@ def _read(path: str, kind: str) -> Domain | Problem | str:
     if not p.is_file():
         return f"hddl plan: {path}: no such file"
     try:
-        return parse_domain(p) if kind == "domain" else parse_problem(p)
+        node: Domain | Problem = parse_domain(p) if kind == "domain" else parse_problem(p)
     except ParseError as exc:
         return f"{exc}\nhddl plan: {path}: cannot read the {kind}"
     except (OSError, UnicodeDecodeError) as exc:
         return f"hddl plan: {path}: cannot read: {exc}"
+    return node
 
 
 def run(args: argparse.Namespace) -> int:
@@ -90,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
     if isinstance(problem, str):
         print(problem, file=sys.stderr)
         return 2
+    assert isinstance(domain, Domain) and isinstance(problem, Problem)
     if problem.htn is None:
         print(
             f"hddl plan: {args.problem}: the problem has no :htn initial task network "

@@ -9,6 +9,8 @@ overestimates the number of actions still to come.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from ..ground import GroundModel
 
 __all__ = ["min_actions"]
@@ -22,7 +24,6 @@ def min_actions(model: GroundModel) -> list[float]:
     A fixpoint of Bellman-Ford style relaxations over the methods; with non-negative costs it
     settles after at most as many rounds as the decomposition graph is deep.
     """
-    na = len(model.actions)
     h: list[float] = [0.0 if a.hidden else 1.0 for a in model.actions]
     h.extend(INF for _ in model.tasks)
     methods = [(m.task, m.subtasks) for m in model.methods]
@@ -38,7 +39,6 @@ def min_actions(model: GroundModel) -> list[float]:
             if c < h[task]:
                 h[task] = c
                 changed = True
-    del na
     return h
 
 
@@ -82,7 +82,7 @@ class StateAware:
         self.methods = [(m.task, m.subtasks) for m in model.methods]
         self.nt = nt
 
-    def __call__(self, state: int, tasks: list[int] | tuple[int, ...]) -> float:
+    def __call__(self, state: int, tasks: Sequence[int]) -> float:
         na = self.na
         r = 0
         for t in set(tasks):

@@ -27,9 +27,9 @@ import heapq
 import itertools
 import resource
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Union
+from typing import Any, Protocol, TypeVar, Union
 
 from ..ground import GroundModel
 from .heuristic import StateAware, min_actions
@@ -82,7 +82,7 @@ class Limits:
 # operations along a solution path
 #   total order: ("m", method) and ("a", action) applied at the head
 #   partial order: ("m", occ, method, child occs) and ("a", occ, action)
-Op = Union[tuple[str, int], tuple[str, int, int], tuple[str, int, int, tuple[int, ...]]]
+Op = Union[tuple[str, int], tuple[str, int, int], tuple[str, int, int, tuple[int, ...]]]  # noqa: UP007
 
 
 @dataclass(slots=True)
@@ -94,35 +94,48 @@ class SearchResult:
 
 
 # --------------------------------------------------------------------------------------------
-# total order
+# network representations
+
+N = TypeVar("N")
+
+
+class _Rep(Protocol[N]):
+    """What the drivers need from a network representation."""
+
+    def initial(self, state: int, ops: list[Op]) -> tuple[int, N] | None: ...
+
+    def successors(self, state: int, net: N) -> Iterator[tuple[int, N, list[Op]]]: ...
+
+    def key(self, net: N) -> object: ...
+
+    def tasks(self, net: N) -> Sequence[int]: ...
+
+    def size(self, net: N) -> int: ...
+
+
+def _method_order(model: GroundModel, h: list[float]) -> list[list[int]]:
+    """Per compound task, its refinable methods, cheapest refinement first (ties: source)."""
+    out: list[list[int]] = []
+    for t in model.tasks:
+        costs = [(sum(h[s] for s in model.methods[mi].subtasks), mi) for mi in t.methods]
+        out.append([mi for c, mi in sorted(costs) if c < INF])
+    return out
 
 
 class _TO:
-    """Successor generation for totally ordered networks (tuples of task ids)."""
+    """Totally ordered networks: tuples of task ids, progressed at the head."""
 
     def __init__(self, model: GroundModel, h: list[float]) -> None:
-        self.model = model
         self.na = len(model.actions)
-        self.h = h
-        na = self.na
-        # methods of each compound task, cheapest refinement first (ties: method order)
-        self.order: list[list[tuple[int, tuple[int, ...], float]]] = []
-        for t in model.tasks:
-            ms = []
-            for mi in t.methods:
-                subs = model.methods[mi].subtasks
-                cost = sum(h[s] for s in subs)
-                if cost < INF:
-                    ms.append((mi, subs, cost))
-            ms.sort(key=lambda x: x[2])
-            self.order.append(ms)
         self.actions = model.actions
-        del na
+        self.order = [
+            [(mi, model.methods[mi].subtasks) for mi in ms] for ms in _method_order(model, h)
+        ]
 
     def settle(
         self, state: int, net: tuple[int, ...], ops: list[Op]
     ) -> tuple[int, tuple[int, ...]] | None:
-        """Apply the actions at the head; None when one is inapplicable."""
+        """Apply the actions at the head (no choice in a total order); None if one fails."""
         na = self.na
         i = 0
         n = len(net)
@@ -138,35 +151,44 @@ class _TO:
             i += 1
         return state, net[i:] if i else net
 
+    def initial(self, state: int, ops: list[Op]) -> tuple[int, tuple[int, ...]] | None:
+        return self.settle(state, (self.na,), ops)
+
     def successors(
         self, state: int, net: tuple[int, ...]
-    ) -> Iterator[tuple[int, tuple[int, ...], list[Op], float]]:
-        head = net[0]
+    ) -> Iterator[tuple[int, tuple[int, ...], list[Op]]]:
         rest = net[1:]
-        hrest = sum(self.h[t] for t in rest) if len(rest) < 64 else 0.0
-        for mi, subs, cost in self.order[head - self.na]:
+        for mi, subs in self.order[net[0] - self.na]:
             ops: list[Op] = [("m", mi)]
             r = self.settle(state, subs + rest, ops)
-            if r is None:
-                continue
-            yield r[0], r[1], ops, cost + hrest
+            if r is not None:
+                yield r[0], r[1], ops
 
+    def key(self, net: tuple[int, ...]) -> object:
+        return net
 
-# --------------------------------------------------------------------------------------------
-# partial order
+    def tasks(self, net: tuple[int, ...]) -> Sequence[int]:
+        return net
+
+    def size(self, net: tuple[int, ...]) -> int:
+        return len(net)
 
 
 @dataclass(slots=True, frozen=True)
 class _PONet:
-    """occurrence -> task, occurrence -> predecessors (transitively closed)."""
+    """occurrence -> task, occurrence -> predecessors (kept transitively closed)."""
 
     tasks: dict[int, int]
     preds: dict[int, frozenset[int]]
 
     def canonical(self) -> tuple[tuple[int, tuple[int, ...]], ...]:
+        """The network up to renaming occurrences: occurrences sorted by a structural hash
+        (task and the hashes of its predecessors), edges listed as ranks in that order.  Equal
+        keys always mean isomorphic networks (the key spells the whole graph out); isomorphic
+        networks whose hashes tie may still get different keys, which only costs duplicates."""
         occs = sorted(self.tasks, key=lambda o: len(self.preds[o]))
         sig: dict[int, int] = {}
-        for o in occs:  # predecessors have strictly fewer predecessors
+        for o in occs:  # a predecessor has strictly fewer predecessors (closure)
             sig[o] = hash((self.tasks[o], tuple(sorted(sig[p] for p in self.preds[o]))))
         order = sorted(self.tasks, key=lambda o: (sig[o], self.tasks[o]))
         rank = {o: i for i, o in enumerate(order)}
@@ -176,57 +198,42 @@ class _PONet:
 
 
 class _PO:
+    """Partially ordered networks.  When an unconstrained compound task exists, only the oldest
+    one is decomposed (decompositions commute with progressions, and method preconditions are
+    hidden actions, so no plan is lost); otherwise each applicable unconstrained action."""
+
     def __init__(self, model: GroundModel, h: list[float]) -> None:
         self.model = model
         self.na = len(model.actions)
-        self.h = h
         self.counter = itertools.count(1)
-        self.order: list[list[int]] = []
-        for t in model.tasks:
-            ms = [
-                mi
-                for mi in t.methods
-                if sum(h[s] for s in model.methods[mi].subtasks) < INF
-            ]
-            ms.sort(key=lambda mi: sum(h[s] for s in model.methods[mi].subtasks))
-            self.order.append(ms)
+        self.order = _method_order(model, h)
 
-    def initial(self) -> _PONet:
-        return _PONet({0: self.model.top}, {0: frozenset()})
+    def initial(self, state: int, ops: list[Op]) -> tuple[int, _PONet] | None:
+        return state, _PONet({0: self.na}, {0: frozenset()})
 
-    def successors(
-        self, state: int, net: _PONet
-    ) -> Iterator[tuple[int, _PONet, list[Op], float]]:
+    def successors(self, state: int, net: _PONet) -> Iterator[tuple[int, _PONet, list[Op]]]:
         na = self.na
         frontier = sorted(o for o, p in net.preds.items() if not p)
         compound = [o for o in frontier if net.tasks[o] >= na]
-        h = self.h
         if compound:
             occ = compound[0]
-            task = net.tasks[occ]
-            base = sum(h[t] for o, t in net.tasks.items() if o != occ)
-            for mi in self.order[task - na]:
+            outer = net.preds[occ]
+            for mi in self.order[net.tasks[occ] - na]:
                 m = self.model.methods[mi]
                 kids = tuple(next(self.counter) for _ in m.subtasks)
+                kidset = frozenset(kids)
                 tasks = dict(net.tasks)
                 del tasks[occ]
                 preds: dict[int, frozenset[int]] = {}
-                kidset = frozenset(kids)
-                outer = net.preds[occ]
                 for o, p in net.preds.items():
-                    if o == occ:
-                        continue
-                    preds[o] = (p - {occ}) | kidset if occ in p else p
-                for i, (k, s) in enumerate(zip(kids, m.subtasks)):
+                    if o != occ:
+                        preds[o] = (p - {occ}) | kidset if occ in p else p
+                for i, (k, s) in enumerate(zip(kids, m.subtasks, strict=True)):
                     tasks[k] = s
-                    if m.preds is None:
-                        preds[k] = outer | frozenset(kids[:i])
-                    else:
-                        preds[k] = outer | frozenset(kids[j] for j in m.preds[i])
-                cost = base + sum(h[s] for s in m.subtasks)
-                yield state, _PONet(tasks, preds), [("m", occ, mi, kids)], cost
+                    inner = kids[:i] if m.preds is None else (kids[j] for j in m.preds[i])
+                    preds[k] = outer | frozenset(inner)
+                yield state, _PONet(tasks, preds), [("m", occ, mi, kids)]
             return
-        hsum = sum(h[t] for t in net.tasks.values())
         for occ in frontier:
             a = self.model.actions[net.tasks[occ]]
             if not a.applicable(state):
@@ -234,34 +241,54 @@ class _PO:
             tasks = dict(net.tasks)
             del tasks[occ]
             preds = {o: (p - {occ} if occ in p else p) for o, p in net.preds.items() if o != occ}
-            yield a.apply(state), _PONet(tasks, preds), [("a", occ, net.tasks[occ])], hsum - h[
-                net.tasks[occ]
-            ]
+            yield a.apply(state), _PONet(tasks, preds), [("a", occ, net.tasks[occ])]
+
+    def key(self, net: _PONet) -> object:
+        return net.canonical()
+
+    def tasks(self, net: _PONet) -> Sequence[int]:
+        return list(net.tasks.values())
+
+    def size(self, net: _PONet) -> int:
+        return len(net.tasks)
 
 
 # --------------------------------------------------------------------------------------------
 # drivers
 
 
-def _dfs_to(
-    gen: _TO, model: GroundModel, limits: Limits, bound: int, stop_at: float, budget: int = -1
+def _path(parents: list[int], node_ops: list[list[Op]], i: int) -> list[Op]:
+    out: list[list[Op]] = []
+    while i >= 0:
+        out.append(node_ops[i])
+        i = parents[i]
+    return [op for step in reversed(out) for op in step]
+
+
+def _dfs(
+    rep: _Rep[N],
+    model: GroundModel,
+    limits: Limits,
+    *,
+    bound: int = 1 << 62,
+    budget: int = -1,
+    stop_at: float = INF,
 ) -> SearchResult:
+    """Depth-first search with a global visited set (complete on finite spaces).  Networks
+    longer than ``bound`` are cut off; the search also gives up after ``budget`` expansions or
+    at ``stop_at``: then the outcome is BOUNDED, not UNSOLVABLE."""
     init_ops: list[Op] = []
-    root = gen.settle(model.init, (model.top,), init_ops)
+    root = rep.initial(model.init, init_ops)
     if root is None:
         return SearchResult(Outcome.UNSOLVABLE)
-    visited: set[tuple[int, tuple[int, ...]]] = {root}
-    bounded = False
-    # stack of (successor iterator, ops that led to this node)
-    path_ops: list[list[Op]] = [init_ops]
     state, net = root
-    if not net:
-        if model.goal_holds(state):
-            return SearchResult(Outcome.SOLVED, init_ops)
-        return SearchResult(Outcome.UNSOLVABLE)
-    stack: list[Iterator[tuple[int, tuple[int, ...], list[Op], float]]] = [
-        _sorted_successors(gen, state, net)
-    ]
+    if not rep.size(net):
+        ok = model.goal_holds(state)
+        return SearchResult(Outcome.SOLVED if ok else Outcome.UNSOLVABLE, init_ops)
+    visited: set[tuple[int, object]] = {(state, rep.key(net))}
+    bounded = False
+    path_ops: list[list[Op]] = [init_ops]
+    stack = [rep.successors(state, net)]
     while stack:
         limits.tick()
         budget -= 1
@@ -272,203 +299,106 @@ def _dfs_to(
             stack.pop()
             path_ops.pop()
             continue
-        s2, n2, ops, _ = child
+        s2, n2, ops = child
         limits.generated += 1
-        if not n2:
+        size = rep.size(n2)
+        if not size:
             if model.goal_holds(s2):
-                out: list[Op] = [op for step in path_ops for op in step]
-                out.extend(ops)
-                return SearchResult(Outcome.SOLVED, out)
+                return SearchResult(Outcome.SOLVED, [op for st in path_ops for op in st] + ops)
             continue
-        k = (s2, n2)
+        k = (s2, rep.key(n2))
         if k in visited:
             continue
-        if len(n2) > bound:
+        if size > bound:
             bounded = True
             continue
         visited.add(k)
         path_ops.append(ops)
-        stack.append(_sorted_successors(gen, s2, n2))
+        stack.append(rep.successors(s2, n2))
     return SearchResult(Outcome.BOUNDED if bounded else Outcome.UNSOLVABLE)
 
 
-def _sorted_successors(
-    gen: _TO, state: int, net: tuple[int, ...]
-) -> Iterator[tuple[int, tuple[int, ...], list[Op], float]]:
-    # methods are pre-sorted by their refinement cost, so generation order is heuristic order
-    return gen.successors(state, net)
-
-
-import os
-_MODE = os.environ.get("HMODE", "0")
-
-
-def _key(h: float, n: int, c: int, j: int) -> tuple[float, int, int, int]:
-    if _MODE == "1":
-        return (h, 0, -c, j)
-    if _MODE == "2":
-        return (h, n, -c, j)
-    return (h, n, c, j)
-
-
-def _gbfs(
-    model: GroundModel,
-    limits: Limits,
-    total_order: bool,
-    h: list[float],
-    dfs: bool = False,
-) -> SearchResult:
-    """Greedy best-first (or, with ``dfs``, depth-first) search on either representation."""
-    nodes_parent: list[int] = []
-    nodes_ops: list[list[Op]] = []
-    counter = itertools.count()
+def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> SearchResult:
+    """Greedy best-first search on the state-aware heuristic (the static one on large models);
+    ties go to smaller networks, then to the older node.  Dead ends (infinite estimate) are
+    dropped, which is sound: the estimate is infinite only when no refinement can succeed."""
     hs = StateAware(model) if len(model.methods) + len(model.actions) <= STATE_HEURISTIC_LIMIT else None
-
-    def path(i: int) -> list[Op]:
-        out: list[list[Op]] = []
-        while i >= 0:
-            out.append(nodes_ops[i])
-            i = nodes_parent[i]
-        return [op for step in reversed(out) for op in step]
-
-    if total_order:
-        gto = _TO(model, h)
-        init_ops: list[Op] = []
-        r = gto.settle(model.init, (model.top,), init_ops)
-        if r is None:
-            return SearchResult(Outcome.UNSOLVABLE)
-        root_state, root_net = r
-        if not root_net:
-            ok = model.goal_holds(root_state)
-            return SearchResult(Outcome.SOLVED if ok else Outcome.UNSOLVABLE, init_ops)
-        visited_to: set[tuple[int, tuple[int, ...]]] = {(root_state, root_net)}
-        nodes_parent.append(-1)
-        nodes_ops.append(init_ops)
-        states: list[int] = [root_state]
-        nets_to: list[tuple[int, ...]] = [root_net]
-        heap: list[tuple[float, int, int, int]] = [(0.0, 0, next(counter), 0)]
-        while heap:
-            _, _, _, i = heapq.heappop(heap)
-            limits.tick()
-            for s2, n2, ops, cost in gto.successors(states[i], nets_to[i]):
-                limits.generated += 1
-                if not n2:
-                    if model.goal_holds(s2):
-                        return SearchResult(Outcome.SOLVED, path(i) + ops)
-                    continue
-                k = (s2, n2)
-                if k in visited_to:
-                    continue
-                visited_to.add(k)
-                hh = hs(s2, n2) if hs is not None else sum(h[t] for t in n2)
-                if hh == INF:
-                    continue
-                j = len(states)
-                states.append(s2)
-                nets_to.append(n2)
-                nodes_parent.append(i)
-                nodes_ops.append(ops)
-                heapq.heappush(heap, _key(hh, len(n2), next(counter), j))
+    init_ops: list[Op] = []
+    root = rep.initial(model.init, init_ops)
+    if root is None:
         return SearchResult(Outcome.UNSOLVABLE)
-
-    gpo = _PO(model, h)
-    root = gpo.initial()
-    visited_po: set[tuple[int, tuple[tuple[int, tuple[int, ...]], ...]]] = {
-        (model.init, root.canonical())
-    }
-    states = [model.init]
-    nets_po: list[_PONet] = [root]
-    nodes_parent.append(-1)
-    nodes_ops.append([])
-    if dfs:
-        stack: list[tuple[int, Iterator[tuple[int, _PONet, list[Op], float]]]] = [
-            (0, gpo.successors(model.init, root))
-        ]
-        while stack:
-            limits.tick()
-            i, it = stack[-1]
-            child = next(it, None)
-            if child is None:
-                stack.pop()
-                continue
-            s2, n2, ops, _ = child
-            limits.generated += 1
-            if not n2.tasks:
-                if model.goal_holds(s2):
-                    return SearchResult(Outcome.SOLVED, path(i) + ops, total_order=False)
-                continue
-            k2 = (s2, n2.canonical())
-            if k2 in visited_po:
-                continue
-            visited_po.add(k2)
-            j = len(states)
-            states.append(s2)
-            nets_po.append(n2)
-            nodes_parent.append(i)
-            nodes_ops.append(ops)
-            stack.append((j, gpo.successors(s2, n2)))
-        return SearchResult(Outcome.UNSOLVABLE, total_order=False)
-    heap2: list[tuple[float, int, int, int]] = [(0.0, 0, next(counter), 0)]
-    while heap2:
-        _, _, _, i = heapq.heappop(heap2)
+    state, net = root
+    if not rep.size(net):
+        ok = model.goal_holds(state)
+        return SearchResult(Outcome.SOLVED if ok else Outcome.UNSOLVABLE, init_ops)
+    visited: set[tuple[int, object]] = {(state, rep.key(net))}
+    parents: list[int] = [-1]
+    node_ops: list[list[Op]] = [init_ops]
+    states: list[int] = [state]
+    nets: list[N] = [net]
+    counter = itertools.count()
+    heap: list[tuple[float, int, int, int]] = [(0.0, 0, next(counter), 0)]
+    while heap:
+        i = heapq.heappop(heap)[3]
         limits.tick()
-        for s2, n2, ops, cost in gpo.successors(states[i], nets_po[i]):
+        for s2, n2, ops in rep.successors(states[i], nets[i]):
             limits.generated += 1
-            if not n2.tasks:
+            size = rep.size(n2)
+            if not size:
                 if model.goal_holds(s2):
-                    return SearchResult(Outcome.SOLVED, path(i) + ops, total_order=False)
+                    return SearchResult(Outcome.SOLVED, _path(parents, node_ops, i) + ops)
                 continue
-            k2 = (s2, n2.canonical())
-            if k2 in visited_po:
+            k = (s2, rep.key(n2))
+            if k in visited:
                 continue
-            visited_po.add(k2)
-            if hs is not None:
-                cost = hs(s2, list(n2.tasks.values()))
-                if cost == INF:
-                    continue
+            visited.add(k)
+            ts = rep.tasks(n2)
+            value = hs(s2, ts) if hs is not None else sum(h[t] for t in ts)
+            if value == INF:
+                continue
             j = len(states)
             states.append(s2)
-            nets_po.append(n2)
-            nodes_parent.append(i)
-            nodes_ops.append(ops)
-            heapq.heappush(heap2, _key(cost, len(n2.tasks), next(counter), j))
-    return SearchResult(Outcome.UNSOLVABLE, total_order=False)
+            nets.append(n2)
+            parents.append(i)
+            node_ops.append(ops)
+            heapq.heappush(heap, (value, size, next(counter), j))
+    return SearchResult(Outcome.UNSOLVABLE)
 
 
 def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> SearchResult:
-    """Search ``model`` within ``limits``.
+    """Search ``model`` within ``limits``; ``strategy`` is ``"auto"``, ``"dfs"`` or ``"gbfs"``.
 
-    ``strategy``: ``"auto"`` (DFS, then GBFS), ``"dfs"``, ``"gbfs"``.
+    ``auto``: on totally ordered models DFS with a network-length bound and a small expansion
+    budget, then greedy best-first search; on partially ordered models greedy best-first.
     """
     h = min_actions(model)
-    if not model.goal_possible or h[model.top] == INF:
-        return SearchResult(Outcome.UNSOLVABLE, total_order=model.total_order)
     to = model.total_order
+    if not model.goal_possible or h[model.top] == INF:
+        return SearchResult(Outcome.UNSOLVABLE, total_order=to, search=strategy)
     if time.monotonic() > limits.deadline:
         return SearchResult(Outcome.TIMEOUT, total_order=to, search=strategy)
+    rep: _Rep[Any] = _TO(model, h) if to else _PO(model, h)
     try:
         if strategy == "gbfs":
-            r = _gbfs(model, limits, to, h)
-            r.search = "gbfs"
-            return r
-        if to:
-            gen = _TO(model, h)
-            if strategy == "dfs":
-                r = _dfs_to(gen, model, limits, bound=1 << 30, stop_at=INF)
-                r.search = "dfs"
-                return r
+            r = _gbfs(rep, model, limits, h)
+            used = "gbfs"
+        elif strategy == "dfs":
+            r = _dfs(rep, model, limits)
+            used = "dfs"
+        elif to:
             start = time.monotonic()
             share = start + max(0.0, limits.deadline - start) * DFS_TIME_SHARE
             bound = max(256, 8 * max((len(m.subtasks) for m in model.methods), default=1))
-            r = _dfs_to(gen, model, limits, bound=bound, stop_at=share, budget=DFS_BUDGET)
-            if r.outcome != Outcome.BOUNDED:
-                r.search = "dfs"
-                return r
-            r = _gbfs(model, limits, True, h)
-            r.search = "dfs+gbfs"
-            return r
-        r = _gbfs(model, limits, False, h, dfs=strategy == "dfs")
-        r.search = "dfs" if strategy == "dfs" else "gbfs"
-        return r
+            r = _dfs(rep, model, limits, bound=bound, budget=DFS_BUDGET, stop_at=share)
+            used = "dfs"
+            if r.outcome == Outcome.BOUNDED:
+                r = _gbfs(rep, model, limits, h)
+                used = "dfs+gbfs"
+        else:
+            r = _gbfs(rep, model, limits, h)
+            used = "gbfs"
     except _Stop as stop:
-        return SearchResult(stop.outcome, total_order=to, search=strategy)
+        r, used = SearchResult(stop.outcome), strategy
+    r.total_order = to
+    r.search = used
+    return r
