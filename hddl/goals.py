@@ -492,9 +492,32 @@ def _map_goals(
                 break
         if best is None:
             unmapped.append(g)
-        else:
-            mapped.append(best[2])
-    return mapped, unmapped
+            continue
+        mapped.append(best[2])
+    return _covered_once(mapped), unmapped
+
+
+def _covered_once(mapped: list[_Mapped]) -> list[_Mapped]:
+    """Drop a task whose goal atom another (fully bound) task achieves as well: one task
+    instance achieving several goal atoms is needed once."""
+
+    def free(m: _Mapped) -> int:
+        return len(m.task.parameters) - len(m.binding)
+
+    goals = [(key(m.goal.predicate), tuple(key(t.name) for t in m.goal.args)) for m in mapped]
+    effects = [_instantiate(_positive_effects(m.annotation.effect), m.annotation, m) for m in mapped]
+    keep: list[_Mapped] = []
+    for i, m in enumerate(mapped):
+        covered = any(
+            j != i
+            and free(mapped[j]) == 0
+            and (free(mapped[j]), j) < (free(m), i)
+            and any(e == goals[i] for e in effects[j])
+            for j in range(len(mapped))
+        )
+        if not covered:
+            keep.append(m)
+    return keep
 
 
 def _instantiate(atoms: list[Atom], ann: Task, m: _Mapped) -> list[tuple[str, tuple[str | None, ...]]]:

@@ -291,3 +291,14 @@ def test_study_problems_with_undeclared_objects(name: str) -> None:
         assert d.span is not None and d.span.file == str(path)
         assert "pot2" in lines[d.span.line - 1]
         assert "'pot2'" in d.message
+
+
+def test_one_task_instance_for_several_goal_atoms() -> None:
+    tasks = hddl.parse_tasks(
+        "(define (tasks t) (:task put-on :parameters (?a ?b - block) :precondition () :effect (and (on ?a ?b) (clear ?a))))"
+    )
+    problem = "(define (problem q) (:domain towers4) (:objects A B - block) (:init (on-table A) (on-table B) (clear A) (clear B) (hand-empty)) (:goal (and (on A B) (clear A))))"
+    g = build_goal_problem(TOWERS, problem, tasks=tasks)
+    assert g.problem.htn is not None
+    assert [repr(s) for s in g.problem.htn.network.subtasks] == ["(task0 (Put-On A B))"]
+    assert g.report.codes() == []
