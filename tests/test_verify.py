@@ -400,3 +400,8 @@ def test_panda_top_task_stands_for_the_initial_network() -> None:
     text = _replace("root 7 6", "root 20\n20 __top -> __top_method 7 6")
     report = hddl.verify(DOMAIN, PROBLEM, text)
     assert report.ok, report.to_text()
+
+
+def test_missing_plan_file() -> None:
+    report = hddl.verify(DOMAIN, PROBLEM, str(FIXTURES / "no-such.plan"))
+    assert [d.code for d in report.errors] == ["H900"] and "no such plan file" in report.errors[0].message

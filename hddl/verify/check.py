@@ -118,6 +118,14 @@ def _load_plan(plan: Plan | str | os.PathLike[str]) -> tuple[Plan | None, Report
         return plan, Report([])
     from ..parsing import load_plan
 
+    if (
+        isinstance(plan, str)
+        and "\n" not in plan
+        and "==>" not in plan
+        and (os.sep in plan or plan.endswith((".plan", ".txt", ".hddl")))
+        and not os.path.exists(plan)
+    ):
+        return None, Report([codes.make("H900", f"no such plan file: {plan}")])
     try:
         parsed, report = load_plan(plan)
     except OSError as e:
