@@ -49,6 +49,7 @@ __all__ = [
     "Placement",
     "block_colours",
     "placement",
+    "scene_blocks",
 ]
 
 Image = npt.NDArray[np.uint8]
@@ -262,6 +263,19 @@ class BlocksworldLayout:
     def top_of(self, slot: int, height: int) -> int:
         """y of the top of a tower of ``height`` blocks on ``slot`` (the table for 0)."""
         return self.table_y - height * self.block_h
+
+
+def scene_blocks(world: World) -> list[str]:
+    """The block keys the renderer draws for ``world``, sorted: objects of a ``block`` type and
+    arguments of ``on``/``on-table``/``holding``/``clear`` in the initial state (used by
+    ``vision2htn.perceive`` to build the same :class:`BlocksworldLayout`).
+
+    >>> import hddl
+    >>> w = World(hddl.Domain("d"), hddl.Problem("p", "d", objects=(hddl.Parameter("B", "block"),)))
+    >>> scene_blocks(w)
+    ['b']
+    """
+    return BlocksworldRenderer._blocks(world)
 
 
 # --------------------------------------------------------------------------------------------
