@@ -396,11 +396,16 @@ def render_plan(
     Raises :class:`RenderError` for an input that cannot be rendered (unknown action, a plan
     step whose precondition fails, a domain no renderer draws, a video that cannot be written).
 
-    >>> import tempfile
-    >>> from vision2htn.render import render_plan
-    >>> r = render_plan("examples/blocksworld/domain.pddl",
-    ...                 "examples/blocksworld/problems/basic/p01.pddl",
-    ...                 [("unstack", ["b", "a"])], tempfile.mkdtemp())  # doctest: +SKIP
+    >>> import hddl, tempfile
+    >>> d = hddl.parse_domain('''(define (domain bw)
+    ...   (:predicates (on ?x ?y) (ontable ?x) (clear ?x) (handempty) (holding ?x))
+    ...   (:action pickup :parameters (?x) :precondition (and (clear ?x) (ontable ?x) (handempty))
+    ...    :effect (and (holding ?x) (not (ontable ?x)) (not (clear ?x)) (not (handempty)))))''')
+    >>> p = hddl.parse_problem('''(define (problem p) (:domain bw) (:objects a)
+    ...   (:init (ontable a) (clear a) (handempty)))''')
+    >>> r = render_plan(d, p, [("pickup", ["a"])], tempfile.mkdtemp(), size=(160, 100))
+    >>> r.renderer, r.trace.still_frames, r.trace.steps[0].state
+    ('blocksworld', [(0, 9), (19, 28)], ['(holding a)'])
     """
     _check(size, fps)
     started = time.perf_counter()
