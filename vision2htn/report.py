@@ -108,12 +108,23 @@ def _html_table(t: _Table) -> str:
     return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _inline_svg(path: Path) -> str:
+def _inline_svg(path: Path, prefix: str) -> str:
+    """An SVG file ready to sit in an HTML body: no XML prolog or doctype, and its ids
+    prefixed, so that several figures in one page cannot capture each other's references."""
     text = path.read_text(encoding="utf-8")
-    # drop the XML prolog and doctype: they are not allowed inside an HTML body
     text = re.sub(r"^\s*<\?xml[^>]*\?>\s*", "", text)
     text = re.sub(r"<!DOCTYPE[^>]*>\s*", "", text, flags=re.S)
-    return text
+    ids = set(re.findall(r'\bid="([^"]+)"', text))
+    if not ids:
+        return text
+
+    def ref(m: re.Match[str]) -> str:
+        name = m.group(2)
+        return f"{m.group(1)}{prefix}-{name}" if name in ids else m.group(0)
+
+    text = re.sub(r'(\bid=")([^"]+)', ref, text)
+    text = re.sub(r'(href="#)([^"]+)', ref, text)
+    return re.sub(r"(url\(#)([^)]+)", ref, text)
 
 
 _CSS = """
@@ -150,7 +161,7 @@ def _render_html(title: str, sections: Sequence[_Section]) -> str:
         for t in s.tables:
             body.append(_html_table(t))
         for f in s.figures:
-            body.append(f"<figure>{_inline_svg(f.svg)}<figcaption>{html.escape(f.title)}"
+            body.append(f"<figure>{_inline_svg(f.svg, f.name)}<figcaption>{html.escape(f.title)}"
                         "</figcaption></figure>")
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>\n"
