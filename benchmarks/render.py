@@ -38,8 +38,8 @@ def walk(actions: int, seed: int) -> list[tuple[str, tuple[str, ...]]]:
     objects = [name for name, _ in world.objects.values()]
     rng = random.Random(seed)
     state = world.initial_state()
+    previous = None  # the state before the last action
     plan: list[tuple[str, tuple[str, ...]]] = []
-    last: tuple[str, tuple[str, ...]] | None = None
     for i in range(actions):
         options = []
         for action in world.domain.actions:
@@ -49,13 +49,11 @@ def walk(actions: int, seed: int) -> list[tuple[str, tuple[str, ...]]]:
                 except RenderError:
                     continue
                 options.append((action.name, tuple(args), after))
-        # avoid undoing the previous action at once where possible
-        fresh = [o for o in options if last is None or o[2] != prev] if plan else options
+        # avoid undoing the last action at once where there is another choice
+        fresh = [o for o in options if o[2] != previous]
         name, args, after = rng.choice(fresh or options)
-        prev = state
         plan.append((name, args))
-        last = (name, args)
-        state = after
+        previous, state = state, after
     return plan
 
 
