@@ -1,0 +1,62 @@
+"""The state shared by the checks of one run: symbols, collected diagnostics, options, and the
+language features seen (for the requirement check)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .. import codes
+from ..ast import Domain, Parameter, Problem
+from ..diagnostics import Diagnostic, Related, Severity
+from ..source import Span
+from .symbols import Symbols
+
+__all__ = ["Checker", "Scope", "related"]
+
+#: variable key -> (declaration, admitted type keys)
+Scope = dict[str, tuple[Parameter, tuple[str, ...]]]
+
+
+def related(span: Span | None, message: str) -> tuple[Related, ...]:
+    """A one-element `related` tuple, or () when the span is unknown."""
+    return (Related(span, message),) if span is not None else ()
+
+
+@dataclass(slots=True)
+class Checker:
+    """Collects diagnostics; every check module receives one."""
+
+    domain: Domain
+    symbols: Symbols
+    problem: Problem | None = None
+    strict: bool = False
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    #: feature name -> first span where it was used (see requirements.py)
+    features: dict[str, tuple[Span | None, str]] = field(default_factory=dict)
+
+    def emit(
+        self,
+        code: str,
+        message: str,
+        span: Span | None,
+        *,
+        context: str | None = None,
+        related: tuple[Related, ...] = (),
+        hint: str | None = None,
+        severity: Severity | None = None,
+    ) -> None:
+        self.diagnostics.append(
+            codes.make(code, message, span, related=related, hint=hint, context=context, severity=severity)
+        )
+
+    def use(self, feature: str, span: Span | None, context: str) -> None:
+        """Record that a language feature occurs (first occurrence kept)."""
+        if feature not in self.features:
+            self.features[feature] = (span, context)
+
+    def scope(self, params: tuple[Parameter, ...]) -> Scope:
+        tk = self.symbols.type_keys
+        out: Scope = {}
+        for p in params:
+            out.setdefault(p.name.casefold(), (p, tk(p.type)))
+        return out
