@@ -318,3 +318,30 @@ def test_overcooked_layout_from_ast_comments() -> None:
 def test_layout_errors(lines: list[str], message: str) -> None:
     with pytest.raises(RenderError, match=message):
         parse_layout(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# the study's own domains (their variants render too)
+
+
+@pytest.mark.corpus
+def test_study_blocksworld_variant(corpora: Path, tmp_path: Path) -> None:
+    bw = corpora / "vision2htn" / "planning_files" / "blocksworld"
+    plan = [("Pickup", ["B"]), ("Stack", ["B", "A"]), ("Pickup", ["C"]), ("Stack", ["C", "B"])]
+    result = render_plan(bw / "blocksworld_domain.pddl", bw / "pddl_problems" / "basic" / "1_2.pddl",
+                         plan, tmp_path, size=SMALL, fps=5, hold=0.6)
+    assert result.renderer == "blocksworld"
+    assert "(on C B)" in result.trace.steps[-1].state
+    assert_one_keyframe_per_state(result.video, result.trace)
+
+
+@pytest.mark.corpus
+def test_study_overcooked_variant(corpora: Path, tmp_path: Path) -> None:
+    # markers for empty hands, piles "at" a location, pot-status along cooking-progress
+    oc = corpora / "vision2htn" / "planning_files" / "overcooked"
+    problem = oc / "pddl_problems" / "basic" / "prob_onion_1loc_2pot_1dev.pddl"
+    result = render_plan(oc / "overcooked_domain.pddl", problem, FIX / "study-onion-soup.plan",
+                         tmp_path, size=(200, 160), fps=8, hold=0.5)
+    assert result.renderer == "overcooked"
+    assert "(delivered soup1)" in result.trace.steps[-1].state
+    assert_one_keyframe_per_state(result.video, result.trace)

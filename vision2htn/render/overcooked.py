@@ -217,21 +217,35 @@ class _Reader:
         first = {a[0] for a in by.get("firststage", [])}
         nstage = {a[0]: a[1] for a in by.get("nextstage", [])}
         chain = _chain(first, nstage)
-        self.stage_value = {s: i + 1 for i, s in enumerate(chain)}
+        if chain:
+            self.stage_value = {s: i + 1 for i, s in enumerate(chain)}
+        else:
+            # the study's variant: (pot-status ?p ?s) along (cooking-progress idle start ...),
+            # the idle status counting as not cooking
+            idle = {a[0] for a in by.get("idlestatus", [])}
+            progress = {a[0]: a[1] for a in by.get("cookingprogress", [])}
+            chain = _chain(idle, progress)[1:]
+            self.stage_value = {s: i + 1 for i, s in enumerate(chain)}
         self.stages = max(1, len(chain))
         self.agents = sorted(k for k in world.objects if _is(world, k, "agent"))
+        # "holding a marker" is how some variants say a hand or table is empty
+        self.markers = {k for k in world.objects if _is(world, k, "marker")}
 
     def read(self, state: State) -> Kitchen:
         by = _by_predicate(state)
         agent_at = {a[0]: a[1] for a in by.get("at", []) if a[0] in self.agents}
         held: dict[str, str] = {}
         for h, i in (tuple(a) for a in by.get("holding", [])):
-            held[h] = i
+            if i not in self.markers:
+                held[h] = i
         counts: dict[str, dict[str, int]] = {}
         for p, i, n in (tuple(a) for a in by.get("inpot", [])):
             counts.setdefault(p, {})[i] = self.count_value.get(n, 0)
-        stage = {p: self.stage_value.get(s, 1) for p, s in (tuple(a) for a in by.get("potstage", []))}
-        dish = {p: d for p, d in (tuple(a) for a in by.get("cooking", []))}
+        stage: dict[str, int] = {}
+        for p, s in (tuple(a) for a in by.get("potstage", []) + by.get("potstatus", [])):
+            if s in self.stage_value:
+                stage[p] = self.stage_value[s]
+        dish = {p: d for p, d in (tuple(a) for a in by.get("cooking", []) + by.get("labelpotdish", []))}
         delivered = tuple(sorted(a[0] for a in by.get("delivered", [])))
         return Kitchen(agent_at, held, counts, stage, dish, delivered, self.stages)
 
@@ -338,16 +352,19 @@ class OvercookedRenderer(Renderer):
             pos[loc] = (2 * i, 0)
             cells[(2 * i, 0)] = loc
             kind[loc] = "location"
-        rows = [-1, 1, -2, 2, -3, 3]
+        # counter cells around a location, nearest first: above, below, then diagonals, ...
+        around = sorted(
+            ((dx, r) for dx in range(-3, 4) for r in (-3, -2, -1, 1, 2, 3)),
+            key=lambda c: (abs(c[1]), abs(c[0]), c[1] > 0, c[0] < 0),
+        )
 
         def put(name: str, x: int, what: str) -> None:
-            for dx in (0, 1, -1):
-                for r in rows:
-                    if (x + dx, r) not in cells:
-                        cells[(x + dx, r)] = name
-                        pos[name] = (x + dx, r)
-                        kind[name] = what
-                        return
+            for dx, r in around:
+                if (x + dx, r) not in cells:
+                    cells[(x + dx, r)] = name
+                    pos[name] = (x + dx, r)
+                    kind[name] = what
+                    return
             raise RenderError(f"{w.problem.name}: no room for {w.obj(name)} in the automatic layout")
 
         station_at = {a[0]: a[1] for a in init.get("stationat", []) + init.get("at", [])}
@@ -609,7 +626,8 @@ class OvercookedRenderer(Renderer):
                 return k
         found = self.layout.of_kind(kind)
         if item is not None and kind == "pile":
-            disp = _by_predicate(w.initial_state()).get("dispenses", [])
+            init = _by_predicate(w.initial_state())
+            disp = init.get("dispenses", []) + init.get("contains", [])
             fits = [p for p, i in (tuple(a) for a in disp) if i == item and p in found]
             found = fits or found
         return found[0] if found else None
