@@ -44,7 +44,8 @@ def main(argv: list[str] | None = None) -> int:
     build = time.perf_counter() - t0
 
     corpus = args.corpus or _default_corpus()
-    files = sorted(corpus.rglob("*.hddl"))
+    # the feature tests keep one plan under a .hddl name (plans/sortof.hddl): not HDDL
+    files = sorted(f for f in corpus.rglob("*.hddl") if f.parent.name != "plans")
     if not files:
         print(f"no .hddl files under {corpus}", file=sys.stderr)
         return 2
@@ -54,10 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     cpu_start = time.process_time()
     for f in files:
-        t = time.perf_counter()
+        t = time.process_time()
         src = Source.from_path(f)
         parsed = core.parse_source(src, use_fast=not args.no_fast)
-        dt = time.perf_counter() - t
+        dt = time.process_time() - t
         size = f.stat().st_size
         total_bytes += size
         times.append((dt, size, f))
@@ -74,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average  {os.getloadavg()[0]:.1f} (the machine is shared; CPU time is the fairer figure)")
     print(f"parser build  {build * 1000:.0f} ms (once per process)")
     print(f"fast path     {'off' if args.no_fast else 'on'}")
-    print(f"slowest {args.slowest}:")
+    print(f"slowest {args.slowest} (CPU seconds):")
     for dt, size, f in sorted(times, key=lambda x: x[0], reverse=True)[: args.slowest]:
         print(f"  {dt:7.2f} s  {size / 1e6:6.2f} MB  {size / 1e6 / dt:5.2f} MB/s  {f.relative_to(corpus)}")
     if args.small:
@@ -108,10 +109,10 @@ def _small() -> None:
     text = "\n".join(parts)
     runs = []
     for _ in range(50):
-        t = time.perf_counter()
+        t = time.process_time()
         core.parse_source(Source(text, "gen.hddl"))
-        runs.append(time.perf_counter() - t)
-    print(f"small domain  {len(text) / 1000:.1f} KB: median {statistics.median(runs) * 1000:.1f} ms "
+        runs.append(time.process_time() - t)
+    print(f"small domain  {len(text) / 1000:.1f} KB: median {statistics.median(runs) * 1000:.1f} ms CPU "
           f"(min {min(runs) * 1000:.1f} ms)")
 
 

@@ -85,3 +85,30 @@ def test_fast_path_identical_on_generated_forms(init: str, objects: str) -> None
     text = f"(define (problem p) (:domain d)\n {objects}\n {init})"
     a, b = _both(Source(text, "gen.hddl"))
     assert a == b
+
+
+def _domains() -> list[str]:
+    root = corpora_root()
+    if root is None:
+        return []
+    picked: dict[Path, Path] = {}
+    for p in sorted((root / "ipc2020").rglob("*.hddl")):
+        if "domain" in p.name.lower():
+            picked.setdefault(p.parent, p)  # one domain per folder
+    files = [*picked.values(), *sorted((root / "vision2htn").rglob("*.hddl"))]
+    files += sorted((root / "vision2htn/planning_files").glob("*/*.pddl"))
+    return sorted(str(p.relative_to(root)) for p in files)
+
+
+DOMAINS = _domains()
+
+
+@pytest.mark.corpus
+@pytest.mark.parametrize("rel", DOMAINS or ["<no corpora>"])
+def test_whole_file_parse_identical_to_form_by_form(rel: str) -> None:
+    root = require_corpora()
+    src = Source.from_path(root / rel)
+    whole = core.parse_source(src, use_whole=True)
+    forms = core.parse_source(src, use_whole=False)
+    assert whole.report.diagnostics == forms.report.diagnostics
+    assert to_dict(whole.node, spans=True) == to_dict(forms.node, spans=True)

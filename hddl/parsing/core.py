@@ -98,8 +98,76 @@ def lark_parser() -> tuple[Lark, Builder]:
                     start=START_RULES,
                     maybe_placeholders=False,
                 )
+                _tune(lark)
                 _PARSER = (lark, builder)
     return _PARSER
+
+
+class _Seq:
+    """What an inlined list rule (``x*``, ``_names``) gives its parent: just ``children``."""
+
+    __slots__ = ("children",)
+
+    def __init__(self, children: list[Any]) -> None:
+        self.children = children
+
+
+def _append(c: list[Any]) -> Any:
+    seq = c[0]
+    seq.children.append(c[1])
+    return seq
+
+
+def _same(c: list[Any]) -> Any:
+    return c[0]
+
+
+def _tune(lark: Lark) -> None:
+    """Two per-reduction costs of Lark's LALR driver, removed without changing what it does.
+
+    * Nonterminal names are ``lark.Token`` (a ``str`` subclass with a Python ``__eq__``) and the
+      driver looks ``rule.origin.name`` up in the parse table on every reduction; they become
+      plain ``str``.
+    * The helper rules of ``x*``/``x+`` and ``_rules`` are inlined into their parent; Lark builds
+      a ``Tree`` for each step (three Python calls); here a slotted ``_Seq`` is appended to in
+      place, as Lark's own left-recursion optimisation does with the tree's list.
+    """
+    parser = lark.parser.parser.parser
+    for acts in parser.parse_table.states.values():
+        for _, (_action, arg) in acts.items():
+            origin = getattr(arg, "origin", None)
+            if origin is not None and type(origin.name) is not str:
+                origin.name = str(origin.name)
+    callbacks = parser.callbacks
+    for rule, f in list(callbacks.items()):
+        if type(rule.origin.name) is not str:
+            rule.origin.name = str(rule.origin.name)
+        if not rule.origin.name.startswith("_"):
+            continue
+        kind = type(f).__name__
+        if kind == "partial":
+            callbacks[rule] = _Seq
+        elif kind == "ChildFilterLALR_NoPlaceholders":
+            inc = list(f.to_include)
+            if inc == [(0, True), (1, False)]:
+                callbacks[rule] = _append
+            elif inc == [(0, True)]:
+                callbacks[rule] = _same
+            else:
+                callbacks[rule] = _generic(inc)
+
+
+def _generic(inc: list[tuple[int, bool]]) -> Any:
+    def cb(c: list[Any]) -> _Seq:
+        out: list[Any] = []
+        for i, expand in inc:
+            if expand:
+                out.extend(c[i].children)
+            else:
+                out.append(c[i])
+        return _Seq(out)
+
+    return cb
 
 
 # ------------------------------------------------------------------------------ words for errors
@@ -181,6 +249,8 @@ class _Reader:
     builder: Builder
     diagnostics: list[Diagnostic] = field(default_factory=list)
     use_fast: bool = True
+    #: parse a clean domain/task file with one call of the `file` rule
+    use_whole: bool = True
     #: offset just after the last top-level form (comments after it are trailing)
     last_form_end: int = 0
 
@@ -374,12 +444,57 @@ class _Reader:
         return cast("A.Domain | A.Problem | A.TaskAnnotations", node)
 
     def read_forms(self, kind: str, i: int, head: Section) -> tuple[list[Section], int]:
-        """Split the body into top-level forms and parse each; the index of define's ')'."""
+        """Split the body into top-level forms and parse them; the index of define's ')'.
+
+        A clean domain or task file (the pre-scan found nothing wrong) is parsed in one Lark
+        call with the start rule ``file`` (the per-call set-up costs ~20 µs a form); if that
+        meets a syntax error, the forms are parsed one by one so that each error is reported
+        on its own.  Problems always go form by form, for the fast path.
+        """
+        before = len(self.diagnostics)
+        forms, end_index = self.scan_body(kind, i, head)
+        values = self.tokens.values
+        clean = len(self.diagnostics) == before and all(c == 0 for _, _, c in forms)
+        if clean and self.use_whole and kind != "problem" and forms and end_index < len(values):
+            whole = self.parse_whole(end_index, before)
+            if whole is not None:
+                j = forms[-1][1]
+                self.last_form_end = self.tokens.starts[j - 1] + len(values[j - 1])
+                return whole, end_index
+        rule = _ITEM_RULE[kind]
+        sections: list[Section] = []
+        for i, j, close in forms:
+            section = self.parse_form(i, j, rule, close)
+            self.last_form_end = self.tokens.starts[j - 1] + len(values[j - 1])
+            if section is not None:
+                sections.append(section)
+        return sections, end_index
+
+    def parse_whole(self, end_index: int, keep: int) -> list[Section] | None:
+        """The sections of the whole file by the ``file`` rule, or ``None`` on a syntax error
+        (its diagnostics dropped: the per-form pass reports them)."""
+        block = Block(self.tokens, 0, end_index + 1, 0, 0, self._on_typo)
+        self.builder.context = None
+        try:
+            _kind, children = self.lark.parse(block, start="file")  # type: ignore[arg-type]
+        except UnexpectedInput:
+            del self.diagnostics[keep:]
+            return None
+        out: list[Section] = []
+        for item in children[6:-1]:
+            if isinstance(item, Section):
+                out.append(item)
+            else:
+                out.append(Section(_DECL_KIND[type(item)], item, item.span))
+        return out
+
+    def scan_body(self, kind: str, i: int, head: Section) -> tuple[list[tuple[int, int, int]], int]:
+        """The top-level forms of the body as (start, end, missing ')') and the index of
+        define's ')'; reports the unbalanced parentheses and stray tokens on the way."""
         values = self.tokens.values
         n = len(values)
         top = frozenset(TOP_LEVEL[kind])
-        rule = _ITEM_RULE[kind]
-        sections: list[Section] = []
+        forms: list[tuple[int, int, int]] = []
         end_index = n
         #: index of a ')' that closed (define ...) with top-level forms after it
         early_close: int | None = None
@@ -409,7 +524,7 @@ class _Reader:
                         self.span_of(i + 1),
                         hint="the ')' before it closes (define ...); remove the rest or an extra ')'",
                     )
-                return sections, end_index
+                return forms, end_index
             if v != "(":
                 self.add(
                     "H001",
@@ -438,13 +553,7 @@ class _Reader:
                         self.span_of(j),
                         hint=f"add {close} ')' before this form",
                     )
-            section = self.parse_form(i, j, rule, close)
-            self.last_form_end = self.tokens.starts[j - 1] + len(values[j - 1])
-            if section is not None:
-                if isinstance(section, list):
-                    sections.extend(section)
-                else:
-                    sections.append(section)
+            forms.append((i, j, close))
             i = j
         if early_close is not None:
             # no ')' for (define ...) at the end: the early one was its end
@@ -456,16 +565,16 @@ class _Reader:
                 self.span_of(early_close + 1),
                 hint="remove the extra ')' before it (the forms after it are read anyway)",
             )
-            return sections, early_close
+            return forms, early_close
         if eof_reported:
-            return sections, n
+            return forms, n
         self.add(
             "H009",
             f"unexpected end of file: missing ')' to close (define ({kind} {head.value[1]}) "
             f"opened at line {head.span.line}",
             self.span_of(n),
         )
-        return sections, n
+        return forms, n
 
     def form_words(self, i: int, j: int) -> str:
         v = self.tokens.values
@@ -649,8 +758,14 @@ def attach_comments(
 # ------------------------------------------------------------------------------ entry point
 
 
-def parse_source(source: Source, kind: str | None = None, *, use_fast: bool = True) -> Parsed:
-    """Parse a whole source; never raises on bad input."""
+def parse_source(
+    source: Source, kind: str | None = None, *, use_fast: bool = True, use_whole: bool = True
+) -> Parsed:
+    """Parse a whole source; never raises on bad input.
+
+    ``use_fast=False`` reads :objects/:init with the grammar too, ``use_whole=False`` parses a
+    clean domain form by form (both only to test that the shortcuts change nothing).
+    """
     lark, builder = lark_parser()
     diagnostics: list[Diagnostic] = []
     # Building an AST allocates hundreds of thousands of small objects and no cycles; the
@@ -662,7 +777,7 @@ def parse_source(source: Source, kind: str | None = None, *, use_fast: bool = Tr
         tokens = tokenize(source.text)
         with _LOCK:
             builder.begin(source, diagnostics)
-            reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast)
+            reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast, use_whole)
             node = reader.read(kind)
     finally:
         if gc_was_enabled:
