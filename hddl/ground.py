@@ -1240,37 +1240,56 @@ def _prune(model: GroundModel) -> GroundModel:
         methods_of[m.task - na].append(mi)
         for s in set(m.subtasks):
             users[s].append(mi)
-    live_count = [len(ms) for ms in methods_of]
     alive = [True] * (na + nt)  # unified task-id space: actions, then compound tasks
+    pres = [a.pre_pos for a in model.actions]
+    adds = []
+    for a in model.actions:
+        add = a.add
+        for c in a.cond:
+            add |= c[3]
+        adds.append(add)
 
-    def kill(dead: list[int]) -> None:
-        """Bottom-up: a method with a dead subtask dies; a task without live methods dies."""
-        while dead:
-            x = dead.pop()
+    def bottom_up() -> bool:
+        """Least fixpoint: an action is refinable when alive, a method when all its subtasks
+        are, a compound task when one of its methods is.  Kills the rest; True if any died."""
+        ok = [False] * (na + nt)
+        missing = [0] * nm
+        todo: list[int] = []
+        for i in range(na):
+            if alive[i]:
+                ok[i] = True
+                todo.append(i)
+        for mi, m in enumerate(model.methods):
+            if alive_m[mi]:
+                missing[mi] = len(set(m.subtasks))
+                if missing[mi] == 0 and not ok[m.task]:
+                    ok[m.task] = True
+                    todo.append(m.task)
+        while todo:
+            x = todo.pop()
             for mi in users[x]:
                 if alive_m[mi]:
-                    alive_m[mi] = False
-                    t = model.methods[mi].task
-                    live_count[t - na] -= 1
-                    if live_count[t - na] == 0 and alive[t]:
-                        alive[t] = False
-                        dead.append(t)
+                    missing[mi] -= 1
+                    if missing[mi] == 0:
+                        t = model.methods[mi].task
+                        if not ok[t]:
+                            ok[t] = True
+                            todo.append(t)
+        died = False
+        for mi in range(nm):
+            if alive_m[mi] and missing[mi] > 0:
+                alive_m[mi] = False
+                died = True
+        for x in range(na, na + nt):
+            if alive[x] and not ok[x]:
+                alive[x] = False
+                died = True
+        return died
 
-    unrefinable = [na + ti for ti in range(nt) if live_count[ti] == 0]
-    for x in unrefinable:
-        alive[x] = False
-    kill(unrefinable)
     while True:
         # relaxed reachability of the live actions from the initial state
         reached = model.init
         pending = [i for i in range(na) if alive[i]]
-        pres = [a.pre_pos for a in model.actions]
-        adds = []
-        for a in model.actions:
-            add = a.add
-            for c in a.cond:
-                add |= c[3]
-            adds.append(add)
         grow = True
         while grow:
             grow = False
@@ -1285,7 +1304,7 @@ def _prune(model: GroundModel) -> GroundModel:
             pending = rest
         for i in pending:
             alive[i] = False
-        kill(list(pending))
+        died = bottom_up()
         # top-down from the top task
         seen = [False] * (na + nt)
         reach_m = [False] * nm
@@ -1311,7 +1330,7 @@ def _prune(model: GroundModel) -> GroundModel:
         for mi in range(nm):
             if alive_m[mi] and not reach_m[mi]:
                 alive_m[mi] = False
-        if not pending and not removed:
+        if not pending and not removed and not died:
             break
         if not any(alive[i] for i in range(na)) and not alive[na]:
             break

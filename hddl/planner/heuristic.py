@@ -43,20 +43,28 @@ def min_actions(model: GroundModel) -> list[float]:
 
 
 class StateAware:
-    """The least number of actions per task, recomputed in a state: actions whose preconditions
-    are unreachable in the delete relaxation (using only the actions the network can still
-    produce) cost infinity, and so do tasks all of whose methods need one.  A network that needs
-    a dead task, or whose goal facts are unreachable, is a dead end.
+    """A state-aware estimate for best-first search, in two parts.
 
-    Per node it costs a relaxed fixpoint over the reachable actions plus one pass over the
-    methods, so the planner uses it only on models of moderate size.
+    *Hierarchy*: the least number of actions per task as in :func:`min_actions`, but actions whose
+    preconditions are unreachable in the delete relaxation (from the current state, using only the
+    actions the network's tasks can still be refined into) cost infinity, and so does every task
+    all of whose methods need such an action.  The network's value is the sum over its tasks.
+
+    *Goal*: when the problem has a ``:goal``, the size of a relaxed plan (FF style: achievers
+    chained back from the goal facts) in the same relaxation is added, so that recursive
+    "achieve the goal" networks are steered towards the goal.
+
+    Infinity marks a dead end: a task that cannot be refined, or an unreachable goal fact; both
+    are sound (the relaxation over-approximates every continuation).  Hierarchy vectors are cached
+    per (relevant actions, relaxed closure), which repeats a lot.
     """
+
+    CACHE = 20_000
 
     def __init__(self, model: GroundModel) -> None:
         self.model = model
         na = len(model.actions)
         self.na = na
-        nt = na + len(model.tasks)
         # actions reachable in the decomposition graph from each task, as bitsets over actions
         reach: list[int] = [1 << i for i in range(na)] + [0] * len(model.tasks)
         changed = True
@@ -64,8 +72,8 @@ class StateAware:
             changed = False
             for m in model.methods:
                 r = reach[m.task]
-                for s in m.subtasks:
-                    r |= reach[s]
+                for st in m.subtasks:
+                    r |= reach[st]
                 if r != reach[m.task]:
                     reach[m.task] = r
                     changed = True
@@ -77,52 +85,106 @@ class StateAware:
             for c in a.cond:
                 add |= c[3]
             self.add.append(add)
+        self.hidden = [a.hidden for a in model.actions]
         self.base = [0.0 if a.hidden else 1.0 for a in model.actions]
-        # methods grouped for the fixpoint, in topological-ish order (leaves first helps)
         self.methods = [(m.task, m.subtasks) for m in model.methods]
-        self.nt = nt
+        self.goal = model.goal_pos
+        self._acts: dict[int, tuple[list[int], list[int]]] = {}
+        self._h: dict[tuple[int, int], list[float]] = {}
+
+    def _actions(self, r: int) -> tuple[list[int], list[int]]:
+        got = self._acts.get(r)
+        if got is None:
+            visible: list[int] = []
+            hidden: list[int] = []
+            x = r
+            while x:
+                low = x & -x
+                i = low.bit_length() - 1
+                x ^= low
+                if self.add[i]:
+                    visible.append(i)
+                else:
+                    hidden.append(i)
+            got = (visible, hidden)
+            if len(self._acts) < self.CACHE:
+                self._acts[r] = got
+        return got
+
+    def _vector(self, r: int, reached: int, dead: list[int]) -> list[float]:
+        key = (r, reached)
+        hv = self._h.get(key)
+        if hv is not None:
+            return hv
+        h: list[float] = list(self.base)
+        for i in dead:
+            h[i] = INF
+        h.extend(INF for _ in self.model.tasks)
+        changed = True
+        methods = self.methods
+        while changed:
+            changed = False
+            for task, subs in methods:
+                c = 0.0
+                for st in subs:
+                    c += h[st]
+                    if c == INF:
+                        break
+                if c < h[task]:
+                    h[task] = c
+                    changed = True
+        if len(self._h) >= self.CACHE:
+            self._h.clear()
+        self._h[key] = h
+        return h
 
     def __call__(self, state: int, tasks: Sequence[int]) -> float:
-        na = self.na
         r = 0
+        reach = self.reach
         for t in set(tasks):
-            r |= self.reach[t]
-        acts = [i for i in range(na) if r >> i & 1]
-        reached = state
-        pending = acts
+            r |= reach[t]
+        visible, hidden = self._actions(r)
         pre, add = self.pre, self.add
+        goal = self.goal
+        reached = state
+        achiever: dict[int, int] = {}
+        pending = visible
         grow = True
         while grow:
             grow = False
             rest: list[int] = []
             for i in pending:
                 if reached & pre[i] == pre[i]:
-                    if add[i] & ~reached:
-                        reached |= add[i]
+                    new = add[i] & ~reached
+                    if new:
+                        reached |= new
                         grow = True
+                        if goal:
+                            while new:
+                                low = new & -new
+                                achiever[low] = i
+                                new ^= low
                 else:
                     rest.append(i)
             pending = rest
-        model = self.model
-        if reached & model.goal_pos != model.goal_pos:
+        if reached & goal != goal:
             return INF
-        h: list[float] = list(self.base)
-        for i in pending:
-            h[i] = INF
-        h.extend(INF for _ in model.tasks)
-        changed = True
-        while changed:
-            changed = False
-            for task, subs in self.methods:
-                c = 0.0
-                for s in subs:
-                    c += h[s]
-                    if c == INF:
-                        break
-                if c < h[task]:
-                    h[task] = c
-                    changed = True
+        dead = pending + [i for i in hidden if reached & pre[i] != pre[i]]
+        hv = self._vector(r, reached, dead)
         total = 0.0
         for t in tasks:
-            total += h[t]
-        return total
+            total += hv[t]
+        if total == INF or not goal:
+            return total
+        # relaxed plan for the goal facts that do not hold yet
+        open_facts = goal & ~state
+        used: set[int] = set()
+        while open_facts:
+            low = open_facts & -open_facts
+            open_facts ^= low
+            i = achiever[low]
+            if i in used:
+                continue
+            used.add(i)
+            open_facts |= pre[i] & ~state
+        return total + len(used)

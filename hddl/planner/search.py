@@ -27,7 +27,7 @@ import heapq
 import itertools
 import resource
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, TypeVar, Union
 
@@ -39,9 +39,9 @@ __all__ = ["Limits", "Outcome", "SearchResult", "search"]
 INF = float("inf")
 #: models up to this many methods plus actions get the state-aware heuristic in best-first search
 STATE_HEURISTIC_LIMIT = 4000
-#: in "auto", DFS gets at most this many expansions and this share of the time before GBFS
-DFS_BUDGET = 5000
-DFS_TIME_SHARE = 0.25
+#: the first network-length bound of the iterative-deepening DFS in "auto", and the last
+DFS_BOUND = 256
+DFS_MAX_BOUND = 1 << 16
 
 
 class Outcome:
@@ -265,18 +265,15 @@ def _path(parents: list[int], node_ops: list[list[Op]], i: int) -> list[Op]:
     return [op for step in reversed(out) for op in step]
 
 
-def _dfs(
-    rep: _Rep[N],
-    model: GroundModel,
-    limits: Limits,
-    *,
-    bound: int = 1 << 62,
-    budget: int = -1,
-    stop_at: float = INF,
-) -> SearchResult:
+Run = Generator[None, None, SearchResult]
+#: the search generators yield control every this many expansions (for the portfolio)
+SLICE = 256
+
+
+def _dfs(rep: _Rep[N], model: GroundModel, limits: Limits, bound: int = 1 << 62) -> Run:
     """Depth-first search with a global visited set (complete on finite spaces).  Networks
-    longer than ``bound`` are cut off; the search also gives up after ``budget`` expansions or
-    at ``stop_at``: then the outcome is BOUNDED, not UNSOLVABLE."""
+    longer than ``bound`` are cut off; then exhausting the space proves nothing and the outcome
+    is BOUNDED instead of UNSOLVABLE."""
     init_ops: list[Op] = []
     root = rep.initial(model.init, init_ops)
     if root is None:
@@ -289,11 +286,12 @@ def _dfs(
     bounded = False
     path_ops: list[list[Op]] = [init_ops]
     stack = [rep.successors(state, net)]
+    count = 0
     while stack:
         limits.tick()
-        budget -= 1
-        if budget == 0 or (limits.expanded & 0xFF == 0 and time.monotonic() > stop_at):
-            return SearchResult(Outcome.BOUNDED)
+        count += 1
+        if count % SLICE == 0:
+            yield None
         child = next(stack[-1], None)
         if child is None:
             stack.pop()
@@ -318,7 +316,44 @@ def _dfs(
     return SearchResult(Outcome.BOUNDED if bounded else Outcome.UNSOLVABLE)
 
 
-def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> SearchResult:
+def _deepening(rep: _Rep[N], model: GroundModel, limits: Limits, bound: int) -> Run:
+    """DFS with the network-length bound multiplied by 4 each time it was hit (the visited set
+    starts afresh), up to ``DFS_MAX_BOUND``."""
+    while True:
+        r = yield from _dfs(rep, model, limits, bound)
+        if r.outcome != Outcome.BOUNDED or bound >= DFS_MAX_BOUND:
+            return r
+        bound *= 4
+
+
+def _run(gen: Run) -> SearchResult:
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value  # type: ignore[no-any-return]
+
+
+def _portfolio(dfs: Run, gbfs: Run) -> tuple[SearchResult, str]:
+    """Interleave the two searches, giving each the same CPU time; the first that solves the
+    problem or proves it unsolvable decides.  A DFS that gave up (BOUNDED) leaves GBFS alone."""
+    runs: dict[str, Run] = {"dfs": dfs, "gbfs": gbfs}
+    spent = {"dfs": 0.0, "gbfs": 0.0}
+    while runs:
+        name = min(runs, key=lambda n: (spent[n], n))
+        t = time.monotonic()
+        try:
+            next(runs[name])
+        except StopIteration as stop:
+            r: SearchResult = stop.value
+            if r.outcome != Outcome.BOUNDED:
+                return r, name
+            del runs[name]
+        spent[name] += time.monotonic() - t
+    return SearchResult(Outcome.BOUNDED), "dfs+gbfs"
+
+
+def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> Run:
     """Greedy best-first search on the state-aware heuristic (the static one on large models);
     ties go to smaller networks, then to the older node.  Dead ends (infinite estimate) are
     dropped, which is sound: the estimate is infinite only when no refinement can succeed."""
@@ -338,9 +373,13 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> S
     nets: list[N] = [net]
     counter = itertools.count()
     heap: list[tuple[float, int, int, int]] = [(0.0, 0, next(counter), 0)]
+    count = 0
     while heap:
         i = heapq.heappop(heap)[3]
         limits.tick()
+        count += 1
+        if count % SLICE == 0:
+            yield None
         for s2, n2, ops in rep.successors(states[i], nets[i]):
             limits.generated += 1
             size = rep.size(n2)
@@ -368,8 +407,9 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> S
 def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> SearchResult:
     """Search ``model`` within ``limits``; ``strategy`` is ``"auto"``, ``"dfs"`` or ``"gbfs"``.
 
-    ``auto``: on totally ordered models DFS with a network-length bound and a small expansion
-    budget, then greedy best-first search; on partially ordered models greedy best-first.
+    ``auto`` interleaves iterative-deepening DFS (fast per node, proves unsolvability of finite
+    spaces quickly) with greedy best-first search (guided by the state-aware heuristic, copes
+    with deep recursion), at equal CPU time.
     """
     h = min_actions(model)
     to = model.total_order
@@ -377,28 +417,24 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
         return SearchResult(Outcome.UNSOLVABLE, total_order=to, search=strategy)
     if time.monotonic() > limits.deadline:
         return SearchResult(Outcome.TIMEOUT, total_order=to, search=strategy)
-    rep: _Rep[Any] = _TO(model, h) if to else _PO(model, h)
+
+    def rep() -> _Rep[Any]:
+        return _TO(model, h) if to else _PO(model, h)
+
     try:
         if strategy == "gbfs":
-            r = _gbfs(rep, model, limits, h)
-            used = "gbfs"
+            r, used = _run(_gbfs(rep(), model, limits, h)), "gbfs"
         elif strategy == "dfs":
-            r = _dfs(rep, model, limits)
-            used = "dfs"
-        elif to:
-            start = time.monotonic()
-            share = start + max(0.0, limits.deadline - start) * DFS_TIME_SHARE
-            bound = max(256, 8 * max((len(m.subtasks) for m in model.methods), default=1))
-            r = _dfs(rep, model, limits, bound=bound, budget=DFS_BUDGET, stop_at=share)
-            used = "dfs"
-            if r.outcome == Outcome.BOUNDED:
-                r = _gbfs(rep, model, limits, h)
-                used = "dfs+gbfs"
+            r, used = _run(_dfs(rep(), model, limits)), "dfs"
         else:
-            r = _gbfs(rep, model, limits, h)
-            used = "gbfs"
+            bound = max(DFS_BOUND, 8 * max((len(m.subtasks) for m in model.methods), default=1))
+            r, used = _portfolio(
+                _deepening(rep(), model, limits, bound), _gbfs(rep(), model, limits, h)
+            )
     except _Stop as stop:
         r, used = SearchResult(stop.outcome), strategy
+    if r.outcome == Outcome.BOUNDED:  # both gave up: cannot happen with an unbounded GBFS
+        r.outcome = Outcome.TIMEOUT
     r.total_order = to
     r.search = used
     return r
