@@ -476,10 +476,11 @@ class _Reader:
         block = Block(self.tokens, 0, end_index + 1, 0, 0, self._on_typo)
         self.builder.context = None
         try:
-            _kind, children = self.lark.parse(block, start="file")  # type: ignore[arg-type]
+            result: Any = self.lark.parse(block, start="file")  # type: ignore[arg-type]
         except UnexpectedInput:
             del self.diagnostics[keep:]
             return None
+        _kind, children = result
         out: list[Section] = []
         for item in children[6:-1]:
             if isinstance(item, Section):
