@@ -68,7 +68,9 @@ class Renderer(abc.ABC):
     A renderer is made for one problem (its objects and layout), then asked for the still image
     of the initial state and, for every action, for the motion frames and the still image of the
     state after it.  It may keep its own state (where the gripper is), so calls come in order.
-    Drawing must be deterministic: the same calls give the same pixels.
+    Drawing must be deterministic: the same calls give the same pixels.  Every image returned
+    is a new array that the renderer does not change afterwards (frames are encoded in a
+    background thread).
     """
 
     #: the registry key

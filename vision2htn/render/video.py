@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import math
 import os
+import queue
 import tempfile
+import threading
 from pathlib import Path
 from types import TracebackType
 
@@ -99,6 +101,10 @@ class VideoSink:
                 "ffmpeg, and is the suffix a video container such as .mp4?"
             )
         self._closed = False
+        self._error: Exception | None = None
+        self._queue: queue.Queue[tuple[Image, int] | None] = queue.Queue(maxsize=32)
+        self._thread = threading.Thread(target=self._encode, name="video-encoder", daemon=True)
+        self._thread.start()
 
     def write(self, image: Image, repeat: int = 1) -> None:
         """Append ``image`` (H×W×3 BGR ``uint8`` of the sink's size) ``repeat`` times."""
@@ -108,15 +114,41 @@ class VideoSink:
                 f"frame of shape {image.shape} ({image.dtype}) does not fit a "
                 f"{self.size[0]}x{self.size[1]} BGR video"
             )
-        for _ in range(repeat):
-            self._writer.write(image)
+        if self._error is not None:
+            raise RenderError(f"writing {self.path} failed: {self._error}")
+        # the encoder runs in a thread (opencv releases the GIL), so drawing the next frames
+        # overlaps encoding these; the queue is bounded, so memory stays small
+        self._queue.put((image, repeat))
         self.frames += repeat
+
+    def _encode(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            image, repeat = item
+            if self._error is not None:
+                continue  # drain after a failure
+            try:
+                for _ in range(repeat):
+                    self._writer.write(image)
+            except Exception as exc:  # pragma: no cover - opencv failing mid-stream
+                self._error = exc
+
+    def _finish(self) -> None:
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+        self._writer.release()
 
     def close(self) -> Path:
         """Finish the file and move it into place."""
         if not self._closed:
             self._closed = True
-            self._writer.release()
+            self._finish()
+            if self._error is not None:
+                self._tmp.unlink(missing_ok=True)
+                raise RenderError(f"writing {self.path} failed: {self._error}")
             if self.frames == 0:
                 self._tmp.unlink(missing_ok=True)
                 raise RenderError(f"no frames were written to {self.path}")
@@ -127,7 +159,7 @@ class VideoSink:
         """Drop the temporary file (after an error)."""
         if not self._closed:
             self._closed = True
-            self._writer.release()
+            self._finish()
             self._tmp.unlink(missing_ok=True)
 
     def __enter__(self) -> VideoSink:
