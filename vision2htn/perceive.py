@@ -340,6 +340,8 @@ class Scene:
     colours: npt.NDArray[np.int32]
     #: block keys per reference colour (empty for scene colours)
     owners: tuple[tuple[str, ...], ...]
+    #: quantised colour -> reference colour index (see :func:`_colour_table`)
+    table: npt.NDArray[np.int16] = field(repr=False, compare=False)
 
     @classmethod
     def build(
@@ -386,7 +388,8 @@ class Scene:
                          bw.GRIPPER, bw.FINGER, bw.OUTLINE, (0, 0, 0), (255, 255, 255)]
         refs = [*by_colour, *scene_colours]
         owners = tuple(tuple(v) for v in by_colour.values()) + ((),) * len(scene_colours)
-        return cls(world, layout, roles, static, np.array(refs, np.int32), owners)
+        colours = np.array(refs, np.int32)
+        return cls(world, layout, roles, static, colours, owners, _colour_table(colours))
 
 
 # --------------------------------------------------------------------------------------------
@@ -401,18 +404,24 @@ class _Reading:
     confidence: float
 
 
-def _labels(image: Image, scene: Scene) -> npt.NDArray[np.int32]:
+def _colour_table(refs: npt.NDArray[np.int32]) -> npt.NDArray[np.int16]:
+    """The nearest reference colour (or -1) for every colour quantised to 5 bits a channel,
+    judged at the centre of its cell: one table lookup per pixel instead of a distance to
+    every reference."""
+    levels = np.arange(32, dtype=np.int32) * 8 + 4
+    grid = np.stack(np.meshgrid(levels, levels, levels, indexing="ij"), axis=-1).reshape(-1, 3)
+    d2 = ((grid[:, None, :] - refs[None, :, :]) ** 2).sum(axis=2)
+    best = d2.argmin(axis=1)
+    near = d2[np.arange(len(grid)), best] <= COLOUR_DISTANCE**2
+    return np.where(near, best, -1).astype(np.int16)
+
+
+def _labels(image: Image, scene: Scene) -> npt.NDArray[np.int16]:
     """Per pixel above the table: the index of the nearest reference colour, -1 when none is
     near."""
-    region = image[: scene.layout.table_y].astype(np.int32)
-    refs = scene.colours
-    d2 = np.empty((len(refs), *region.shape[:2]), np.int32)
-    for i, c in enumerate(refs):
-        diff = region - c
-        d2[i] = np.einsum("ijk,ijk->ij", diff, diff)
-    best = np.argmin(d2, axis=0).astype(np.int32)
-    near = np.take_along_axis(d2, best[None], axis=0)[0] <= COLOUR_DISTANCE**2
-    return np.where(near, best, -1).astype(np.int32)
+    region = (image[: scene.layout.table_y] >> 3).astype(np.int32)
+    cells = (region[..., 0] << 10) | (region[..., 1] << 5) | region[..., 2]
+    return np.asarray(scene.table[cells], dtype=np.int16)
 
 
 def _read(image: Image, scene: Scene) -> _Reading:
@@ -425,6 +434,8 @@ def _read(image: Image, scene: Scene) -> _Reading:
     bw_, bh = L.block_w, L.block_h
     expected = bw_ * bh
     kernel = np.ones((3, 3), np.uint8)
+    side = max(3, min(bw_, bh) // 4)
+    closing = np.ones((side, side), np.uint8)
     problems: list[tuple[FlagKind, str]] = []
     sightings: list[BlockSighting] = []
     quality = 1.0
@@ -438,6 +449,9 @@ def _read(image: Image, scene: Scene) -> _Reading:
         block = owners[0]
         spelled = scene.world.obj(block)
         mask = cv2.morphologyEx((labels == idx).astype(np.uint8), cv2.MORPH_OPEN, kernel)
+        # then close the gaps the letter leaves (compression darkens the colour around its
+        # strokes), so a small block is one region
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, closing)
         count, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
         regions = sorted(
             (int(stats[i, cv2.CC_STAT_AREA]), i) for i in range(1, count)
@@ -483,8 +497,10 @@ def _read(image: Image, scene: Scene) -> _Reading:
             problems.append((FlagKind.OFF_POSITION, f"block {spelled} at ({cx:.0f}, {cy:.0f}) is "
                              "neither on a stack level nor held"))
             continue
-        quality = min(quality, min(1.0, area / (0.7 * expected)),
-                      1.0 - sightings[-1].offset / (2 * POSITION_TOLERANCE))
+        # a pixel of rounding is no doubt
+        slack = 1.0 / min(bw_, bh)
+        quality = min(quality, min(1.0, area / (0.6 * expected)),
+                      1.0 - max(0.0, sightings[-1].offset - slack) / (2 * POSITION_TOLERANCE))
     if problems:
         return _Reading(None, tuple(sightings), tuple(problems), 0.0)
     atoms, more = _atoms(sightings, scene)
@@ -671,6 +687,9 @@ def perceive_blocksworld(
         )
     except RenderError as exc:
         raise PerceptionError(str(exc)) from None
+    if not bw.BlocksworldRenderer.detect(dom):
+        # before reading any video: the domain decides whether there is anything to look for
+        Scene.build(dom, [], (0, 0))
     source, frames = _frames_of(video_or_frames)
     scene = Scene.build(dom, prob, frames[0].size)
     world = scene.world
