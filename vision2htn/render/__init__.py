@@ -1,6 +1,6 @@
 """Renderers: plans to demonstration videos (``demo.mp4``) with a ground truth (``trace.json``).
 
->>> from vision2htn.render import render_plan, load_trace  # doctest: +SKIP
+>>> from vision2htn.render import render_plan, load_trace
 
 See :func:`render_plan` and ``docs/demonstrations.md``.
 """

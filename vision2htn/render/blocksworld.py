@@ -275,7 +275,14 @@ def scene_blocks(world: World) -> list[str]:
     >>> scene_blocks(w)
     ['b']
     """
-    return BlocksworldRenderer._blocks(world)
+    found: set[str] = set()
+    for k, (_, t) in world.objects.items():
+        if _norm(t) in {"block", "blocks"}:
+            found.add(k)
+    for atom in world.initial_state():
+        if _norm(atom[0]) in {"on", "ontable", "holding", "clear"}:
+            found.update(atom[1:])
+    return sorted(found)
 
 
 # --------------------------------------------------------------------------------------------
@@ -324,7 +331,7 @@ class BlocksworldRenderer(Renderer):
         problem_text: str | None = None,
     ) -> None:
         super().__init__(world, size=size, fps=fps, seed=seed, problem_text=problem_text)
-        blocks = self._blocks(world)
+        blocks = scene_blocks(world)
         self.layout = BlocksworldLayout.build([world.obj(b) for b in blocks], self.size)
         L = self.layout
         self._background = self._draw_background()
@@ -336,18 +343,6 @@ class BlocksworldRenderer(Renderer):
         self._pose = _Pose(float(L.slot_x[0]), float(L.carry_top), 1.0, None)
 
     # ------------------------------------------------------------------------------ set-up
-
-    @staticmethod
-    def _blocks(world: World) -> list[str]:
-        """Block keys: objects of a block type, and arguments of on/on-table/holding/clear."""
-        found: set[str] = set()
-        for k, (_, t) in world.objects.items():
-            if _norm(t) in {"block", "blocks"}:
-                found.add(k)
-        for atom in world.initial_state():
-            if _norm(atom[0]) in {"on", "ontable", "holding", "clear"}:
-                found.update(atom[1:])
-        return sorted(found)
 
     def _draw_background(self) -> Image:
         L = self.layout
