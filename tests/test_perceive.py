@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import shutil
 import warnings
@@ -28,6 +29,7 @@ from vision2htn.perceive import (
     read_keyframe,
     traces_for_demos,
 )
+from vision2htn.render import Trace as RenderTrace
 from vision2htn.render import World, load_trace, render_frames, render_plan
 from vision2htn.render.blocksworld import BlocksworldRenderer
 from vision2htn.render.video import VideoSink
@@ -134,7 +136,8 @@ def blocks_states(draw: st.DrawFn) -> tuple[list[str], list[list[str]], str | No
     rest = names[1:] if held else names
     towers: list[list[str]] = []
     for b in rest:
-        if towers and draw(st.booleans()):
+        join: bool = draw(st.booleans())
+        if towers and join:
             towers[draw(st.integers(0, len(towers) - 1))].append(b)
         else:
             towers.append([b])
@@ -149,7 +152,7 @@ def problem_of(names: Sequence[str], towers: Sequence[Sequence[str]], held: str 
 
     for t in towers:
         init.append(atom("on-table", t[0]))
-        init.extend(atom("on", a, b) for b, a in zip(t, t[1:], strict=False))
+        init.extend(atom("on", a, b) for b, a in itertools.pairwise(t))
         init.append(atom("clear", t[-1]))
     init.append(atom("holding", held) if held else atom("hand-empty"))
     objects = tuple(hddl.Parameter(n, "block") for n in names)
@@ -166,7 +169,8 @@ def test_any_still_state_reads_back(state: tuple[list[str], list[list[str]], str
     world = World(DOMAIN, problem)
     image = BlocksworldRenderer(world, size=size, fps=FPS).start(world.initial_state())
     if quality is not None:  # lossy compression, as in a video
-        image = cv2.imdecode(np.frombuffer(encode_jpeg(image, quality), np.uint8), cv2.IMREAD_COLOR)
+        data = np.frombuffer(encode_jpeg(image, quality), np.uint8)
+        image = np.asarray(cv2.imdecode(data, cv2.IMREAD_COLOR), dtype=np.uint8)
     scene = Scene.build(DOMAIN, {n: "block" for n in names}, size)
     atoms, flags = read_keyframe(image, scene)
     assert flags == ()
@@ -264,7 +268,7 @@ def test_noise_frame_and_a_frame_in_motion_are_unsure(reverse_frames: list[Frame
     assert any(FlagKind.OFF_POSITION in {f.kind for f in r.flags} for r in readings)
 
 
-def load_trace_for(plan: Sequence[tuple[str, Sequence[str]]]) -> object:
+def load_trace_for(plan: Sequence[tuple[str, Sequence[str]]]) -> RenderTrace:
     import tempfile
 
     with tempfile.TemporaryDirectory() as d:
@@ -335,7 +339,7 @@ def test_perceive_false_reads_trace_json_and_is_used_by_the_learner(tmp_path: Pa
     (copy / "demo.mp4").write_bytes(b"not a video")  # never opened with perceive=False
     [t] = traces_for_demos([copy / "demo.mp4"], DOMAIN, perceive=False)
     assert isinstance(t, Trace) and t.actions == trace_from_json(copy / "trace.json").actions
-    with pytest.raises(PerceptionError, match="demo.mp4"):
+    with pytest.raises(PerceptionError, match=r"demo\.mp4"):
         traces_for_demos([copy / "demo.mp4"], DOMAIN)
 
 
@@ -370,21 +374,21 @@ def test_overcooked_demos_are_read_from_trace_json(tmp_path: Path) -> None:
 
 
 def test_demos_that_cannot_be_used_name_the_path(tmp_path: Path) -> None:
-    with pytest.raises(PerceptionError, match="no such demonstration: .*missing.mp4"):
+    with pytest.raises(PerceptionError, match=r"no such demonstration: .*missing\.mp4"):
         traces_for_demos([tmp_path / "missing.mp4"], DOMAIN)
     lone = tmp_path / "lone" / "demo.mp4"
     lone.parent.mkdir()
     shutil.copy(DEMOS / "basic" / "move-top-block" / "demo.mp4", lone)
-    with pytest.raises(PerceptionError, match="lone.*no trace.json"):
+    with pytest.raises(PerceptionError, match=r"lone.*no trace\.json"):
         traces_for_demos([lone], DOMAIN)
-    with pytest.raises(PerceptionError, match="lone.*no trace.json"):
+    with pytest.raises(PerceptionError, match=r"lone.*no trace\.json"):
         traces_for_demos([lone.parent], hddl.parse_domain(KITCHEN / "domain.pddl"))
     bad = tmp_path / "trace.json"
     bad.write_text("{}")
-    with pytest.raises(PerceptionError, match="trace.json"):
+    with pytest.raises(PerceptionError, match=r"trace\.json"):
         traces_for_demos([bad], DOMAIN)
     (lone.parent / "trace.json").write_text("[1, 2]")
-    with pytest.raises(PerceptionError, match="trace.json: cannot read the objects"):
+    with pytest.raises(PerceptionError, match=r"trace\.json: cannot read the objects"):
         traces_for_demos([lone], DOMAIN)
 
 
