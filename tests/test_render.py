@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import hddl
 from vision2htn.frames import load_frames
@@ -344,4 +347,38 @@ def test_study_overcooked_variant(corpora: Path, tmp_path: Path) -> None:
                          tmp_path, size=(200, 160), fps=8, hold=0.5)
     assert result.renderer == "overcooked"
     assert "(delivered soup1)" in result.trace.steps[-1].state
+    assert_one_keyframe_per_state(result.video, result.trace)
+
+
+# --------------------------------------------------------------------------------------------
+# a property: any applicable Blocksworld plan gives one keyframe per state
+
+
+def _walk(w: World, choices: list[int]) -> list[tuple[str, list[str]]]:
+    """Applicable actions picked by ``choices`` (indices into the sorted applicable ones)."""
+    import itertools
+
+    objects = sorted(name for name, _ in w.objects.values())
+    state = w.initial_state()
+    plan: list[tuple[str, list[str]]] = []
+    for i, c in enumerate(choices):
+        options = []
+        for a in w.domain.actions:
+            for args in itertools.product(objects, repeat=len(a.parameters)):
+                with contextlib.suppress(RenderError):
+                    options.append((a.name, list(args), w.apply(state, a.name, args, step=i)))
+        name, args, state = options[c % len(options)]
+        plan.append((name, args))
+    return plan
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.integers(min_value=0, max_value=50), min_size=1, max_size=5))
+def test_any_plan_one_keyframe_per_state(tmp_path: Path, choices: list[int]) -> None:
+    w = world("blocks-domain.pddl", "blocks-3.pddl")
+    plan = _walk(w, choices)
+    out = tmp_path / "-".join(map(str, choices))
+    result = render_plan(FIX / "blocks-domain.pddl", FIX / "blocks-3.pddl", plan, out,
+                         size=(160, 100), fps=6, hold=0.5)
+    assert len(result.trace.steps) == len(plan)
     assert_one_keyframe_per_state(result.video, result.trace)
