@@ -348,3 +348,41 @@ def test_importing_learn_keeps_hddl_validate_callable() -> None:
     leave the module object in ``hddl.validate`` for everyone else in the process."""
     code = "import vision2htn.learn, hddl, sys; sys.exit(0 if callable(hddl.validate) else 1)"
     assert subprocess.run([sys.executable, "-c", code], timeout=60).returncode == 0
+
+
+FAKE_PANDA = """#!{python}
+import sys
+text = open(sys.argv[2]).read()
+if "panda-ok" in text:
+    sys.exit(0)
+print("Task make-clear is not declared properly")
+sys.exit(1)
+"""
+
+
+def test_external_backend_findings_go_to_repair(
+    server: FakeLLMServer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    tool = tmp_path / "pandaPIparser"
+    tool.write_text(FAKE_PANDA.format(python=sys.executable))
+    tool.chmod(0o755)
+    monkeypatch.setenv("HDDL_PANDA_PARSER", str(tool))
+    fixed = GOOD.replace("; Helper: nothing stands on ?x.", "; Helper: nothing stands on ?x. panda-ok")
+    assert fixed != GOOD
+    server.push(text(GOOD), text(fixed))
+    r = run(server, tmp_path, backends=("native", "panda"))
+    assert [a.status.value for a in r.attempts] == ["invalid", "valid"]
+    assert "H950" in {d["code"] for d in r.attempts[0].diagnostics}
+    assert "pandaPIparser: Task make-clear is not declared properly" in server.requests[1].text
+    assert r.status is LearnStatus.VALID
+
+
+def test_missing_external_tool_is_an_info(server: FakeLLMServer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("HDDL_ANALYZER", str(tmp_path / "not-installed"))
+    monkeypatch.setenv("PATH", str(tmp_path))
+    server.push(text(GOOD))
+    r = run(server, tmp_path, backends=("native", "hddl-parser"))
+    assert r.status is LearnStatus.VALID
+    assert "H961" in {d["code"] for d in r.attempts[0].diagnostics}
+    with pytest.raises(LearnError, match="unknown validation backend"):
+        run(server, tmp_path, backends=("native", "fast-downward"))

@@ -450,9 +450,12 @@ def _check_reply(
     else:
         report = validate_domain(domain, against=pddl, strict=strict)
         report.sources.update(reparsed.report.sources)
-    for name in backends:
-        if name != "native":
-            report = report.merge(_external(name, text))
+    # the external tools stop at their first finding and cost a process each: they check what
+    # the native validator accepts
+    if report.ok:
+        for name in backends:
+            if name != "native":
+                report = report.merge(_external(name, text))
     status = AttemptStatus.VALID if report.ok else AttemptStatus.INVALID
     return _Checked(status, text, domain, report, merged)
 
@@ -473,11 +476,15 @@ def validate_domain(domain: Domain | str, *, against: Domain, strict: bool = Fal
 
 
 def _external(name: str, text: str) -> Report:
-    """Run an external validator (``hddl.backends.<module>.validate``) on a domain text."""
+    """Run an external validator (``hddl.backends.<module>.check``) on a domain text.
+
+    A tool that is not installed gives an info (H961) and no error: the domain is then judged
+    by the validators that are there.
+    """
     import importlib
 
     module = importlib.import_module(f"hddl.backends.{BACKENDS[name]}")
-    report: Report = module.validate(text)
+    report: Report = module.check(text)
     return report
 
 
