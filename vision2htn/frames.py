@@ -357,7 +357,10 @@ def select_keyframes(
 
 
 def _read_image(path: Path) -> Image:
-    data = np.fromfile(str(path), dtype=np.uint8) if path.stat().st_size else None
+    try:
+        data = np.fromfile(str(path), dtype=np.uint8) if path.stat().st_size else None
+    except OSError as exc:
+        raise FramesError(f"cannot read image {path}: {exc.strerror or exc}") from None
     image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data is not None else None
     if image is None:
         raise FramesError(f"cannot read image {path}: not an image opencv can decode")
@@ -365,7 +368,10 @@ def _read_image(path: Path) -> Image:
 
 
 def _folder_images(folder: Path) -> list[Path]:
-    files = [p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES]
+    try:
+        files = [p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES]
+    except OSError as exc:
+        raise FramesError(f"cannot read folder {folder}: {exc.strerror or exc}") from None
     return sorted(files, key=lambda p: natural_key(p.name))
 
 
