@@ -237,3 +237,30 @@ def test_journal_skips_a_torn_line(tmp_path: Path) -> None:
     p.write_text(json.dumps({"a": 1}) + "\n" + '{"b": ')
     assert read_jsonl(p) == [{"a": 1}]
     assert read_jsonl(tmp_path / "none.jsonl") == []
+
+
+@pytest.mark.corpus
+def test_study_flawed_problems_are_reported(tmp_path: Path) -> None:
+    """The study's Overcooked problems that use undeclared objects are flawed (located H940),
+    not failures of the domain; this generated domain is invalid, so nothing is planned."""
+    from conftest import require_corpora
+
+    v = require_corpora() / "vision2htn"
+    oc = v / "planning_files" / "overcooked"
+    ev = evaluate(v / "outputs-sample" / "overcooked_null_claude_noTask_noExample.hddl",
+                  oc / "pddl_problems", pddl_domain=oc / "overcooked_domain.pddl", jobs=2,
+                  timeout=10)
+    assert not ev.domain.valid and ev.domain.n_tasks == 10 and ev.domain.n_methods == 18
+    assert {d.code for d in ev.domain.diagnostics if d.severity == "error"} == {"H203"}
+    flawed = [r for r in ev.results if r.status is ProblemStatus.FLAWED_PROBLEM]
+    assert sorted(r.name for r in flawed) == [
+        "prob_onion_3loc_2connect_2pot_forced_collab",
+        "prob_onion_tomato_3loc_2connect_2pot_3recipes",
+        "prob_onion_tomato_3loc_3agents_3recipes",
+        "prob_onion_tomato_5loc_2connect_2pot_3recipes"]
+    for r in flawed:
+        d = r.diagnostics[0]
+        assert d.code == "H940" and d.file == r.problem and d.line and d.column
+    assert {r.status for r in ev.results} - {ProblemStatus.FLAWED_PROBLEM} == {
+        ProblemStatus.INVALID_DOMAIN}
+    assert ev.success == {"basic": 0.0, "intermediate": 0.0, "hard": None}

@@ -69,3 +69,73 @@ def test_experiment_over_http_with_the_real_planner(tmp_path: Path,
     assert "2 of 2 cells finished" in files.markdown.read_text()
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["done"] == 2 and manifest["input_tokens"] == 2000
+
+
+@pytest.mark.slow
+def test_cli_survives_kill_9_with_the_real_stack(tmp_path: Path) -> None:
+    """``vision2htn experiment`` in a subprocess (learn over HTTP, the real planner), killed with
+    SIGKILL after random delays until it completes: no finished cell is lost, changed or
+    finished twice, and replies already cached are not requested again."""
+    import os
+    import random
+    import signal
+    import subprocess
+
+    problems = tmp_path / "problems" / "basic"
+    problems.mkdir(parents=True)
+    shutil.copy(BW / "problems" / "basic" / "unstack-all.pddl", problems)
+    good = (BW / "domain.hddl").read_text()
+    with FakeLLMServer(default=text(good, delay=0.3)) as srv:
+        cfg = tmp_path / "exp.toml"
+        cfg.write_text(f"""
+name = "kill"
+repetitions = 3
+[factors]
+models = [{{ spec = "local:fake@{srv.base_url()}", label = "fake" }}]
+visual = ["none"]
+tasks = [true]
+shots = ["one-shot", "few-shot"]
+[[domains]]
+name = "bw"
+domain = "{BW / 'domain.pddl'}"
+tasks = "{BW / 'tasks.pddl'}"
+problems = "{tmp_path / 'problems'}"
+[concurrency]
+cells = 2
+[evaluation]
+timeout = 20
+jobs = 1
+""")
+        run = tmp_path / "run"
+        env = {**os.environ, "HOME": str(tmp_path)}
+        rng = random.Random(3)
+        kills = 0
+        seen: dict[str, bytes] = {}
+        # three runs killed at random instants, then one allowed to finish
+        for attempt in range(4):
+            proc = subprocess.Popen([sys.executable, "-m", "vision2htn", "experiment", str(cfg),
+                                     "-o", str(run), "-q"], env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE)
+            try:
+                out, err = proc.communicate(timeout=rng.uniform(2.0, 6.0) if attempt < 3
+                                            else 600)
+            except subprocess.TimeoutExpired:
+                proc.send_signal(signal.SIGKILL)
+                out, err = proc.communicate(timeout=10)
+                kills += 1
+            now = {p.parent.name: p.read_bytes() for p in run.glob("cells/*/result.json")}
+            assert all(now.get(k) == v for k, v in seen.items())
+            seen = now
+            if proc.returncode == 0:
+                assert b"6/6 cells done" in out
+                break
+            assert proc.returncode == -signal.SIGKILL, err.decode()
+        else:
+            pytest.fail("the experiment never completed")
+    assert kills >= 1 and len(seen) == 6
+    # at most one request per cell, plus one per kill (a reply in flight when killed)
+    assert 6 <= len(srv.requests) <= 6 + kills
+    events = [json.loads(x) for x in (run / "events.jsonl").read_text().splitlines()
+              if x.strip().endswith("}")]
+    done = [e["cell"] for e in events if e["event"] == "done"]
+    assert len(done) == len(set(done))
