@@ -468,16 +468,17 @@ class OvercookedRenderer(Renderer):
                 else:
                     cv2.rectangle(img, (x0, y0), (x0 + c - 1, y0 + c - 1), COUNTER, -1)
                     cv2.rectangle(img, (x0, y0), (x0 + c - 1, y0 + c - 1), COUNTER_EDGE, max(1, c // 40))
+        init = _by_predicate(self.world.initial_state())
+        gives = {p: i for p, i in (tuple(a) for a in init.get("dispenses", []) + init.get("contains", []))}
         for name in L.of_kind("pile"):
             cx, cy = self.centre(name)
             s = round(c * 0.36)
             cv2.rectangle(img, (round(cx) - s, round(cy) - s), (round(cx) + s, round(cy) + s), CRATE, -1)
             cv2.rectangle(img, (round(cx) - s, round(cy) - s), (round(cx) + s, round(cy) + s), OUTLINE, max(1, c // 40))
-            items = [a[1] for a in _by_predicate(self.world.initial_state()).get("dispenses", []) + _by_predicate(self.world.initial_state()).get("contains", []) if a[0] == name]
-            for j, item in enumerate(items[:1]):
+            if name in gives:
+                # three of what the pile gives, heaped in the crate
                 for dx, dy in ((-0.14, -0.1), (0.14, -0.1), (0.0, 0.12)):
-                    self._icon(img, item, (cx + dx * c, cy + dy * c), c * 0.13, pile=True)
-                del j
+                    self._icon(img, gives[name], (cx + dx * c, cy + dy * c), c * 0.13)
         for name in L.of_kind("pot"):
             cx, cy = self.centre(name)
             s = round(c * 0.42)
@@ -496,7 +497,7 @@ class OvercookedRenderer(Renderer):
         return img
 
     def _icon(
-        self, img: Image, item: str, at: tuple[float, float], r: float, *, pile: bool = False
+        self, img: Image, item: str, at: tuple[float, float], r: float
     ) -> None:
         """Draw ``item`` centred at ``at`` with radius ``r``."""
         x, y, rr = round(at[0]), round(at[1]), max(2, round(r))
@@ -522,7 +523,6 @@ class OvercookedRenderer(Renderer):
             colour = self._items.get(item, ITEM_PALETTE[0])
             cv2.rectangle(img, (x - rr, y - rr), (x + rr, y + rr), colour, -1)
             cv2.rectangle(img, (x - rr, y - rr), (x + rr, y + rr), OUTLINE, t)
-        del pile
 
     def _draw(
         self,
@@ -689,13 +689,12 @@ class OvercookedRenderer(Renderer):
             # a bowl into the pot, then the soup out of it: one after the other
             groups: list[list[_Flight]] = [[f for f in flights if not self._returns(f, flights)],
                                            [f for f in flights if self._returns(f, flights)]]
-            for g, group in enumerate(g for g in groups if g):
+            for group in (g for g in groups if g):
                 for j in range(1, n + 1):
                     t = ease(j / n)
                     air = [(f.item, (f.start[0] + (f.end[0] - f.start[0]) * t,
                                      f.start[1] + (f.end[1] - f.start[1]) * t)) for f in group]
                     frames.append(self._draw(mid, None, air, hidden=set(gone) | set(gained)))
-                del g
         # 3. pots cook
         bars0 = {p: (k0.pot_stage[p] / k0.stages if p in k0.pot_stage else 0.0) for p in self.layout.of_kind("pot")}
         bars1 = {p: (k1.pot_stage[p] / k1.stages if p in k1.pot_stage else 0.0) for p in self.layout.of_kind("pot")}
