@@ -266,6 +266,8 @@ def test_render_errors(tmp_path: Path) -> None:
         render_plan(FIX / "blocks-domain.pddl", FIX / "blocks-3.pddl", [], tmp_path,
                     size=SMALL, video_name="demo.unknowncontainer")
     assert not list(tmp_path.glob("*.tmp*"))  # no temporary file left behind
+    with pytest.raises(RenderError, match="must be even, got 201x120"):
+        render_plan(FIX / "blocks-domain.pddl", FIX / "blocks-3.pddl", [], tmp_path, size=(201, 120))
 
 
 def test_empty_plan_is_one_still(tmp_path: Path) -> None:

@@ -28,6 +28,8 @@ def _size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 640x400, got {text!r}") from None
     if w < 16 or h < 16:
         raise argparse.ArgumentTypeError(f"size must be at least 16x16, got {text!r}")
+    if w % 2 or h % 2:
+        raise argparse.ArgumentTypeError(f"width and height must be even, got {text!r}")
     return w, h
 
 

@@ -347,6 +347,9 @@ def _hold_frames(hold: float, fps: float) -> int:
 def _check(size: tuple[int, int], fps: float) -> None:
     if len(size) != 2 or min(size) < 16:
         raise RenderError(f"size must be (width, height) of at least 16x16, got {size}")
+    if size[0] % 2 or size[1] % 2:
+        # mp4v stores colour at half resolution: an odd size would be cropped by the encoder
+        raise RenderError(f"width and height must be even, got {size[0]}x{size[1]}")
     if not fps > 0:
         raise RenderError(f"fps must be positive, got {fps}")
 
