@@ -41,6 +41,7 @@ For Overcooked (and whenever ``perceive=False``), :func:`traces_for_demos` reads
 from __future__ import annotations
 
 import enum
+import functools
 import itertools
 import json
 import warnings
@@ -408,12 +409,20 @@ def _colour_table(refs: npt.NDArray[np.int32]) -> npt.NDArray[np.int16]:
     """The nearest reference colour (or -1) for every colour quantised to 5 bits a channel,
     judged at the centre of its cell: one table lookup per pixel instead of a distance to
     every reference."""
+    return _colour_table_of(tuple(tuple(int(v) for v in c) for c in refs))
+
+
+@functools.lru_cache(maxsize=32)
+def _colour_table_of(colours: tuple[tuple[int, ...], ...]) -> npt.NDArray[np.int16]:
+    refs = np.array(colours, np.int32)
     levels = np.arange(32, dtype=np.int32) * 8 + 4
     grid = np.stack(np.meshgrid(levels, levels, levels, indexing="ij"), axis=-1).reshape(-1, 3)
     d2 = ((grid[:, None, :] - refs[None, :, :]) ** 2).sum(axis=2)
     best = d2.argmin(axis=1)
     near = d2[np.arange(len(grid)), best] <= COLOUR_DISTANCE**2
-    return np.where(near, best, -1).astype(np.int16)
+    table = np.where(near, best, -1).astype(np.int16)
+    table.setflags(write=False)  # shared between calls
+    return table
 
 
 def _labels(image: Image, scene: Scene) -> npt.NDArray[np.int16]:
@@ -448,11 +457,22 @@ def _read(image: Image, scene: Scene) -> _Reading:
             continue
         block = owners[0]
         spelled = scene.world.obj(block)
-        mask = cv2.morphologyEx((labels == idx).astype(np.uint8), cv2.MORPH_OPEN, kernel)
+        raw = labels == idx
+        rows, cols = np.flatnonzero(raw.any(axis=1)), np.flatnonzero(raw.any(axis=0))
+        if not len(rows):
+            problems.append((FlagKind.BLOCK_MISSING, f"block {spelled} not found"))
+            quality = 0.0
+            continue
+        # work on the part of the image where the colour is (with a margin for the kernels)
+        r0, c0 = max(0, int(rows[0]) - side - 2), max(0, int(cols[0]) - side - 2)
+        crop = raw[r0 : int(rows[-1]) + side + 3, c0 : int(cols[-1]) + side + 3].astype(np.uint8)
+        mask = cv2.morphologyEx(crop, cv2.MORPH_OPEN, kernel)
         # then close the gaps the letter leaves (compression darkens the colour around its
         # strokes), so a small block is one region
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, closing)
         count, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
+        stats[:, cv2.CC_STAT_LEFT] += c0
+        stats[:, cv2.CC_STAT_TOP] += r0
         regions = sorted(
             (int(stats[i, cv2.CC_STAT_AREA]), i) for i in range(1, count)
         )[::-1]
