@@ -264,3 +264,29 @@ def test_study_flawed_problems_are_reported(tmp_path: Path) -> None:
     assert {r.status for r in ev.results} - {ProblemStatus.FLAWED_PROBLEM} == {
         ProblemStatus.INVALID_DOMAIN}
     assert ev.success == {"basic": 0.0, "intermediate": 0.0, "hard": None}
+
+
+def _panda_installed() -> bool:
+    from hddl.backends import panda
+
+    return all(f() is not None for f in (panda.find_parser, panda.find_grounder,
+                                         panda.find_engine))
+
+
+@pytest.mark.live
+def test_verdicts_agree_with_panda(tmp_path: Path) -> None:
+    """The embedded planner and PANDA, on the very same goal problems, give the same definitive
+    verdicts (solved / unsolvable); every PANDA plan is verified by our verifier."""
+    if not _panda_installed():
+        pytest.skip("needs PANDA (pandaPIparser, pandaPIgrounder, pandaPIengine on PATH)")
+    root = _basic(tmp_path, ("tower-of-three", "reverse-three", "unstack-all", "two-pairs"))
+    kw = {"tasks": BW / "tasks.pddl", "pddl_domain": BW / "domain.pddl", "jobs": 2,
+          "timeout": 30}
+    embedded = evaluate(BW / "domain.hddl", root, planner="embedded", **kw)  # type: ignore[arg-type]
+    panda = evaluate(BW / "domain.hddl", root, planner="panda", **kw)  # type: ignore[arg-type]
+    definitive = {ProblemStatus.SOLVED, ProblemStatus.UNSOLVABLE}
+    for a, b in zip(embedded.results, panda.results, strict=True):
+        assert a.problem == b.problem and b.planner == "panda"
+        if a.status in definitive and b.status in definitive:
+            assert a.status is b.status, a.name
+    assert panda.success_rate("basic") == embedded.success_rate("basic") == 1.0

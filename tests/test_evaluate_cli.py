@@ -79,6 +79,9 @@ def test_evaluate_command(study: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert "basic: 1/1 solved (100%)" in out
     assert (study / "one" / "evaluation.json").is_file()
     assert len((study / "one" / "results.jsonl").read_text().splitlines()) == 1
+    assert main(["report", str(study / "one")]) == 0
+    md = (study / "one" / "report.md").read_text()
+    assert md.startswith("# Vision2HTN evaluation: blocksworld") and "| basic | tower-of-three |" in md
     # the invalid domain: findings
     assert main(["evaluate", str(FIX / "domain_bad.hddl"), "--problems",
                  str(pf / "pddl_problems"), "--jobs", "1"]) == 1
