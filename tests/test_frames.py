@@ -262,3 +262,14 @@ def test_bad_arguments(tmp_path: Path) -> None:
         load_frames(tmp_path, max_side=0)
     with pytest.raises(FramesError, match=r"no sources"):
         load_frames([])
+
+
+def test_keyframes_with_fps_cap_the_rate(tmp_path: Path) -> None:
+    # the analysis sees every frame, so a low fps cannot miss a still segment; it only caps
+    # how close keyframes may be
+    video = write_video(tmp_path / "v.mp4", still_motion_still())
+    every = load_frames(video, keyframes=True)
+    assert [f.index for f in load_frames(video, keyframes=True, fps=1)] == [f.index for f in every]
+    gap = every[1].time - every[0].time
+    assert gap < 2.0
+    assert [f.index for f in load_frames(video, keyframes=True, fps=0.5)] == [every[0].index]

@@ -13,10 +13,11 @@ sorted order, or single image files) into :class:`Frame` objects:
   before it is dropped by structural similarity (SSIM, computed per colour channel with a
   Gaussian window).  Duplicates are judged by the *share of the image whose local structure
   changed*, not by a global score: moving one block in a Blocksworld scene changes about 1 % of
-  the pixels, which a mean SSIM or a colour histogram cannot see.  With ``fps`` given, the
-  analysis runs on the sampled frames (sample at least twice per still segment); the default
-  (every frame) is the robust choice.  The thresholds are in :class:`KeyframeOptions`, and
-  :func:`select_keyframes` runs the selection on frames already in memory.
+  the pixels, which a mean SSIM or a colour histogram cannot see.  The analysis always looks
+  at every frame (sampling first could miss short still segments); ``fps`` then caps the rate
+  of keyframes: one closer than ``1 / fps`` seconds to the keyframe kept before it is dropped.
+  The thresholds are in :class:`KeyframeOptions`, and :func:`select_keyframes` runs the
+  selection on frames already in memory.
 - **resizing** to a longest side (``max_side``; never enlarges), with area interpolation.
 - a **frame budget** (``max_frames``): evenly spaced frames that keep the first and the last.
 
@@ -468,7 +469,8 @@ def load_frames(
     """Frames of one or more demonstrations, in order (sources one after the other).
 
     ``fps`` samples each source at that rate (``None``: every frame); ``keyframes`` keeps one
-    frame per still segment, without near-duplicates; ``max_side`` shrinks frames to that
+    frame per still segment, without near-duplicates, chosen from every frame (``fps`` then
+    caps the keyframe rate instead of sampling); ``max_side`` shrinks frames to that
     longest side; ``max_frames`` caps the total by even sub-sampling that keeps the first and
     the last frame.  Raises :class:`FramesError` for a missing, unreadable or empty source.
 
@@ -490,13 +492,26 @@ def load_frames(
         raise FramesError("no sources given")
     out: list[Frame] = []
     for src in items:
-        stream, rate = _open_source(src, fps)
         if keyframes:
-            out.extend(_resized(select_keyframes(stream, rate=rate), max_side))
-        else:
-            # shrink while reading, so a long video at full rate holds only small frames
-            out.extend(_resized(stream, max_side))
+            stream, rate = _open_source(src, None)
+            keys = select_keyframes(stream, rate=rate)
+            out.extend(_resized(_at_most(keys, fps), max_side))
+            continue
+        stream, _ = _open_source(src, fps)
+        # shrink while reading, so a long video at full rate holds only small frames
+        out.extend(_resized(stream, max_side))
     return budget(out, max_frames)
+
+
+def _at_most(frames: Sequence[Frame], fps: float | None) -> list[Frame]:
+    """Drop frames closer than ``1 / fps`` seconds to the frame kept before them."""
+    if fps is None:
+        return list(frames)
+    out: list[Frame] = []
+    for f in frames:
+        if not out or f.time - out[-1].time + 1e-6 >= 1.0 / fps:
+            out.append(f)
+    return out
 
 
 def iter_frames(source: str | Path, *, fps: float | None = None) -> Iterator[Frame]:
