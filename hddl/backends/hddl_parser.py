@@ -27,6 +27,10 @@ ENV = "HDDL_ANALYZER"
 _ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 _MSG = re.compile(r"^\[(?P<kind>Error|Warning|Ok)\]\s*(?:line\s+(?P<line>\d+)\s*:\s*)?(?P<text>.*)$", re.IGNORECASE)
 _WORD = re.compile(r"[A-Za-z_][\w-]*")
+#: words of the analyzer's own phrasing, not names from the input
+_STOP = frozenset(
+    ["a", "an", "the", "is", "are", "not", "no", "of", "in", "on", "to", "for", "be", "was", "has", "have", "line", "defined", "declared", "undefined", "unknown", "error", "warning", "task", "subtask", "method", "action", "predicate", "object", "type", "parameter"]
+)
 
 
 def find_parser() -> str | None:
@@ -41,11 +45,11 @@ def check(domain: object, problem: object | None = None, *, timeout: float = 30.
     with workdir("hddl-analyzer-") as tmp:
         dpath, dname = materialize(domain, tmp, "domain.hddl")
         argv = [exe, "verify", str(dpath)]
-        files: dict[str, Source | None] = {dname or "<domain>": _read(dpath)}
+        files: dict[str, Source | None] = {dname or "<domain>": _read(dpath, dname or "<domain>")}
         if problem is not None:
             ppath, pname = materialize(problem, tmp, "problem.hddl")
             argv += ["-p", str(ppath)]
-            files[pname or "<problem>"] = _read(ppath)
+            files[pname or "<problem>"] = _read(ppath, pname or "<problem>")
         r = run(argv, timeout=timeout, cwd=tmp)
     if r.status is RunStatus.NOT_STARTED:
         return Report([codes.make("H960", f"{TOOL} could not be started: {r.error}", None)])
@@ -57,9 +61,9 @@ def check(domain: object, problem: object | None = None, *, timeout: float = 30.
     return Report(diags, {k: v for k, v in files.items() if v is not None})
 
 
-def _read(p: Path) -> Source | None:
+def _read(p: Path, name: str) -> Source | None:
     try:
-        return Source(p.read_text(encoding="utf-8", errors="replace"), None)
+        return Source(p.read_text(encoding="utf-8", errors="replace"), name)
     except OSError:
         return None
 
@@ -88,7 +92,7 @@ def _which_file(files: dict[str, Source | None], line: int, text: str) -> tuple[
     items = list(files.items())
     if not items:
         return None, None
-    words = {w.casefold() for w in _WORD.findall(text) if len(w) > 2}
+    words = {w.casefold() for w in _WORD.findall(text)} - _STOP
     for name, src in items:
         if src is not None and line <= src.line_count:
             here = {w.casefold() for w in _WORD.findall(src.line_text(line))}

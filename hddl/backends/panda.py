@@ -79,15 +79,16 @@ def check(domain: object, problem: object | None = None, *, timeout: float = 30.
         else:
             ppath, pname = materialize(problem, tmp, "problem.hddl")
         result = run([exe, "-C", str(dpath), str(ppath), str(tmp / "out.htn")], timeout=timeout, cwd=tmp)
-        files = {str(dpath): (dname or "<domain>", _read(dpath)), str(ppath): (pname or "<problem>", _read(ppath))}
+        dn, pn = dname or "<domain>", pname or "<problem>"
+        files = {str(dpath): (dn, _read(dpath, dn)), str(ppath): (pn, _read(ppath, pn))}
         diags = _diagnostics(result, files, timeout)
         sources = {name: src for name, src in files.values() if src is not None}
     return Report(diags, sources)
 
 
-def _read(p: Path) -> Source | None:
+def _read(p: Path, name: str) -> Source | None:
     try:
-        return Source(p.read_text(encoding="utf-8", errors="replace"), None)
+        return Source(p.read_text(encoding="utf-8", errors="replace"), name)
     except OSError:
         return None
 

@@ -66,8 +66,6 @@ def load_input(
             codes.make("H001", f"expected a {kind}, got a {type(x).__name__.lower()}", getattr(x, "span", None))
         )
         return None
-    from ..parsing import load
-
     filename: str | None = None
     if _looks_like_path(x):
         path = Path(os.fspath(x))
@@ -85,6 +83,22 @@ def load_input(
         diagnostics.append(codes.make("H001", f"cannot validate a {type(x).__name__} as a {kind}", None))
         return None
     node: object
+    try:
+        node = _parse(text, kind, filename, sources, diagnostics)
+    except Exception as e:  # a parser crash must not escape validate()
+        diagnostics.append(
+            codes.make("H999", f"internal error in the {kind} parser: {type(e).__name__}: {e}", None, context="parser")
+        )
+        return None
+    return node if isinstance(node, expected) else None
+
+
+def _parse(
+    text: str, kind: str, filename: str | None, sources: dict[str, Source], diagnostics: list[Diagnostic]
+) -> object:
+    from ..parsing import load
+
+    node: object
     if kind == "plan":
         from ..parsing import load_plan
 
@@ -97,7 +111,7 @@ def load_input(
         sources.update(parsed.report.sources)
         sources.setdefault(parsed.source.path or "<string>", parsed.source)
         node = parsed.node
-    return node if isinstance(node, expected) else None
+    return node
 
 
 def _guard(diagnostics: list[Diagnostic], stage: str, fn: Callable[[], None]) -> None:
