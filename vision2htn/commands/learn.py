@@ -149,12 +149,19 @@ def run(args: argparse.Namespace) -> int:
         return 2
     finally:
         transport.close()
-    tokens = result.usage.total_tokens
-    cost = "unknown" if result.cost_usd is None else f"${result.cost_usd:.4f}"
+    calls = [a.call for a in result.attempts if a.call is not None]
+    if calls:
+        tokens = result.usage.total_tokens
+        cost = "unknown" if result.cost_usd is None else f"${result.cost_usd:.4f}"
+        spent = (
+            f"{tokens if tokens is not None else 'unknown'} tokens, cost {cost}, "
+            f"{result.requests_sent} request(s) sent"
+        )
+    else:
+        spent = "no model calls"
     print(
-        f"{result.status.value}: {len(result.attempts)} attempt(s) by {result.model}, "
-        f"{tokens if tokens is not None else 'unknown'} tokens, cost {cost}, "
-        f"{result.requests_sent} request(s) sent; run folder {args.out}",
+        f"{result.status.value}: {len(result.attempts)} attempt(s) by {result.model}, {spent}; "
+        f"run folder {args.out}",
         file=sys.stderr,
     )
     return 0 if result.valid else 1
