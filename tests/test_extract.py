@@ -85,5 +85,5 @@ def test_blocks_are_balanced_or_final(text: str) -> None:
         assert a > last and text[a] == "("
         last = b - 1
         assert b <= len(text)
-    for a, b in blocks[:-1]:
+    for _a, b in blocks[:-1]:
         assert text[b - 1] == ")"

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 import hddl
+from conftest import corpora_root, require_corpora
 from hddl.parsing import load
 from hddl.parsing.plan import load_plan
-from tests.conftest import corpora_root, require_corpora
 
 pytestmark = pytest.mark.corpus
 

@@ -63,6 +63,29 @@ def test_error_located(name: str) -> None:
     assert "lark" not in text.lower() and "Token(" not in text
 
 
+@pytest.mark.parametrize(
+    ("name", "hint"),
+    [
+        ("predicate_without_name.hddl", "a predicate is declared as (name ?x - type ...)"),
+        ("parameters_without_parens.hddl", "the parameters are a list in parentheses"),
+        ("dangling_dash.hddl", "a '-' must be followed by one type"),
+        ("typo_precondition.hddl", "did you mean ':precondition'?"),
+        ("unknown_toplevel.hddl", "did you mean ':functions'?"),
+        ("or_in_effect.hddl", "'or' cannot appear here"),
+    ],
+)
+def test_hints(name: str, hint: str) -> None:
+    d = load(FIX / name).report.diagnostics[0]
+    assert d.hint is not None and hint in d.hint
+
+
+def test_ordering_example_hint() -> None:
+    text = "(define (domain d) (:method m :parameters () :task (t) :subtasks () :ordering (and (t1 t2))))"
+    [d] = load(text).report.diagnostics
+    assert (d.span.line, d.span.column) == (1, 85)  # type: ignore[union-attr]
+    assert d.hint == "an ordering is (< id1 id2), several in (and ...)"
+
+
 def test_parse_raises_with_all_diagnostics() -> None:
     with pytest.raises(hddl.ParseError) as info:
         hddl.parse_domain(FIX / "two_bad_actions.hddl")

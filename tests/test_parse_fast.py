@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import corpora_root, require_corpora
 from hddl.export import to_dict
 from hddl.parsing import core
 from hddl.source import Source
-from tests.conftest import corpora_root, require_corpora
 
 LIMIT = 300_000
 

@@ -372,6 +372,8 @@ class _Reader:
         if prev and lexer.base_type(prev) in lexer.word_keywords and k - 2 >= block.lo \
                 and self.tokens.values[k - 2] == "(":
             hint = f"'{prev}' cannot appear here, so it was read as a name"
+        if hint is None:
+            hint = example_label(e, start)
         self.add(code, msg, span, hint=hint, context=context)
 
     def lark_terminal_value(self, name: str) -> str:
@@ -619,6 +621,76 @@ class _Reader:
 
 _DECL_KIND: dict[type, str] = {A.Task: "task", A.Method: "method", A.Action: "action"}
 _KIND_WORD = {"domain": "domain", "problem": "problem", "tasks": "task file (define (tasks ...))"}
+
+
+#: typical mistakes, by the start rule of the form they occur in: Lark's ``match_examples``
+#: finds the one whose parser state (and accepted tokens) match an error; its label is the hint
+_EXAMPLES: dict[str, dict[str, list[str]]] = {
+    "domain_item": {
+        "a predicate is declared as (name ?x - type ...)": ["(:predicates (?x))", "(:predicates (p) ?x)"],
+        "the parameters are a list in parentheses: :parameters (?x - type ...)": [
+            "(:action a :parameters ?x)", "(:task t :parameters ?x)", "(:method m :parameters ?x)",
+        ],
+        "a method gives its task as :task (task-name ?args ...) after :parameters": [
+            "(:method m :parameters (?x) :subtasks ())", "(:method m :parameters (?x) :precondition ())",
+        ],
+        "a subtask is (id (task ?args ...)) or (task ?args ...)": [
+            "(:method m :parameters () :task (t) :subtasks (and ((t1))))",
+            "(:method m :parameters () :task (t) :subtasks (and (t1 (t2 ?x) ?y)))",
+        ],
+        "an ordering is (< id1 id2), several in (and ...)": [
+            "(:method m :parameters () :task (t) :subtasks () :ordering (and (t1 t2)))",
+            "(:method m :parameters () :task (t) :subtasks () :ordering (t1 t2))",
+        ],
+        "a typed list is ?x ?y - type: a '-' must be followed by one type": [
+            "(:action a :parameters (?x - ))", "(:action a :parameters (?x - - t))", "(:types a - )",
+        ],
+        "an atom is (predicate ?args ...): a predicate name comes first": [
+            "(:action a :precondition (?x))", "(:action a :effect (?x))", "(:action a :precondition (and (?x)))",
+        ],
+        "the parts of an action are :parameters, :precondition and :effect": [
+            "(:action a foo)", "(:action a :parameters () foo)",
+        ],
+    },
+    "problem_item": {
+        "an initial fact is (predicate object ...) with no variables": ["(:init (?x))", "(:init ((p)))"],
+        "objects are listed as o1 o2 - type": ["(:objects ?x)", "(:objects a - )"],
+        "the initial task network lists subtasks: (:htn :subtasks (and (task0 (t o1)) ...))": [
+            "(:htn (t))", "(:htn :parameters () (t))",
+        ],
+    },
+}
+_EXAMPLE_CACHE: dict[tuple[str, int, int, str], str | None] = {}
+
+
+def example_label(e: UnexpectedToken, start: str) -> str | None:
+    """The label of the example mistake that matches error ``e`` (``None`` if none does)."""
+    examples = _EXAMPLES.get(start)
+    state = getattr(e, "state", None)
+    if not examples or state is None:
+        return None
+    key = (start, len(state.state_stack), state.position, str(e.token.type))
+    if key in _EXAMPLE_CACHE:
+        return _EXAMPLE_CACHE[key]
+    lark, _builder = lark_parser()
+
+    def parse_example(text: str) -> Any:
+        src = Source(text, "<example>")
+        toks = tokenize(text)
+        block = Block(toks, 0, len(toks.values))
+        saved = (_builder.span, _builder.diagnostics)
+        _builder.begin(src, [])
+        try:
+            return lark.parse(block, start=start)  # type: ignore[arg-type]
+        finally:
+            _builder.span, _builder.diagnostics = saved
+
+    try:
+        label = e.match_examples(parse_example, examples, token_type_match_fallback=True)
+    except Exception:  # pragma: no cover - a broken example must not hide the real error
+        label = None
+    _EXAMPLE_CACHE[key] = label
+    return label
 
 
 def _accepts(e: UnexpectedToken) -> set[str]:
