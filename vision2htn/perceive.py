@@ -259,18 +259,29 @@ class Perception:
 
     @property
     def unsure_steps(self) -> tuple[int, ...]:
-        """Action positions not explained by exactly one action between two sure keyframes."""
-        bad = {f.keyframe for f in self.flags if f.keyframe is not None}
-        out = {
-            i
-            for i, a in enumerate(self.actions)
-            if not a.sure or a.before in bad or a.after in bad
-        }
-        out.update(f.step for f in self.flags if f.step is not None and f.step < len(self.actions))
-        if self.flags and not out:
-            # a doubt outside every action (an unreadable first or last keyframe): the nearest
-            out.add(0 if any(f.keyframe == 0 for f in self.flags) else max(0, len(self.actions) - 1))
-        return tuple(sorted(out))
+        """Action positions in doubt: not explained by exactly one action, next to a flagged
+        keyframe, or named by a flag.  A flagged keyframe before the first state counts against
+        the first action, one after the last state against the last; with no actions at all,
+        any doubt gives ``(0,)``."""
+        if not self.flags:
+            return ()
+        last = len(self.actions) - 1
+        out = {i for i, a in enumerate(self.actions) if not a.sure}
+        out.update(f.step for f in self.flags if f.step is not None and f.step <= last)
+        first_frame = self.actions[0].before if self.actions else None
+        for f in self.flags:
+            k = f.keyframe
+            if k is None or first_frame is None:
+                continue
+            touching = [i for i, a in enumerate(self.actions) if a.before <= k <= a.after]
+            if touching:
+                out.update(touching)
+            elif k < first_frame:
+                out.add(0)
+            else:
+                # after the last state, or between two keyframes showing the same state
+                out.add(next((i for i, a in enumerate(self.actions) if a.before >= k), last))
+        return tuple(sorted(out)) if out else (0,)
 
     @property
     def confidence(self) -> float:
