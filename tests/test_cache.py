@@ -80,3 +80,17 @@ def test_unreadable_row_is_a_miss(tmp_path: Path) -> None:
     conn.execute("UPDATE replies SET reply = '{\"bad\": 1}'")
     conn.commit()
     assert c.get("k") is None
+
+
+def test_unopenable_cache_is_a_clear_error(tmp_path: Path) -> None:
+    from vision2htn.cache import CacheError
+
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    c = ReplyCache(blocker / "r.sqlite")
+    with pytest.raises(CacheError, match="cannot open the reply cache"):
+        c.check()
+    garbage = tmp_path / "garbage.sqlite"
+    garbage.write_bytes(b"this is not a database" * 100)
+    with pytest.raises(CacheError, match=str(garbage.name)):
+        ReplyCache(garbage).get("k")

@@ -386,3 +386,11 @@ def test_missing_external_tool_is_an_info(server: FakeLLMServer, tmp_path: Path,
     assert "H961" in {d["code"] for d in r.attempts[0].diagnostics}
     with pytest.raises(LearnError, match="unknown validation backend"):
         run(server, tmp_path, backends=("native", "fast-downward"))
+
+
+def test_unusable_cache_is_an_error_before_any_request(server: FakeLLMServer, tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("x")
+    t = Transport(cache=tmp_path / "file" / "c.sqlite", env=ENV, base_urls={"openai": server.base_url()})
+    with pytest.raises(LearnError, match="cannot open the reply cache"):
+        learn(None, BW / "domain.pddl", model="openai:gpt-4o", transport=t)
+    assert server.requests == []

@@ -275,3 +275,19 @@ def test_cache_key_changes_with_images_and_model(server: FakeLLMServer) -> None:
     assert k != t.key_for("openai:gpt-4.1", REQ)
     assert k != t.key_for(SPECS["openai-responses"].replace("gpt-5", "gpt-4o"), REQ)
     assert k == t.key_for(SPECS["openai"], ModelRequest(REQ.system, REQ.parts, max_output_tokens=500))
+
+
+def test_cache_write_failure_keeps_the_reply(server: FakeLLMServer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from vision2htn.cache import CacheError
+
+    server.push(text("ok"))
+    t, _ = make(server, tmp_path)
+    events: list[str] = []
+    t.on_event = events.append
+
+    def broken_put(*a: object, **k: object) -> None:
+        raise CacheError("cannot write the reply cache x: disk I/O error")
+
+    monkeypatch.setattr(t.cache, "put", broken_put)
+    assert t.complete(SPECS["openai"], REQ).text == "ok"
+    assert any("not cached" in e for e in events)

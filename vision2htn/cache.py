@@ -30,7 +30,11 @@ from typing import Any
 
 from .providers.base import ProviderReply
 
-__all__ = ["CacheMode", "ReplyCache", "default_cache_path", "request_key"]
+__all__ = ["CacheError", "CacheMode", "ReplyCache", "default_cache_path", "request_key"]
+
+
+class CacheError(OSError):
+    """The cache file cannot be opened or written (the message names the file)."""
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS replies (
@@ -100,22 +104,33 @@ class ReplyCache:
     def _connect(self) -> sqlite3.Connection:
         # a connection must not cross a fork; reopen in a child process
         if self._conn is None or self._pid != os.getpid():
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            conn = sqlite3.connect(
-                str(self.path), timeout=self._timeout, isolation_level=None, check_same_thread=False
-            )
-            conn.execute("PRAGMA journal_mode=WAL")
-            conn.execute("PRAGMA synchronous=NORMAL")
-            conn.execute(_SCHEMA)
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                conn = sqlite3.connect(
+                    str(self.path), timeout=self._timeout, isolation_level=None, check_same_thread=False
+                )
+                conn.execute("PRAGMA journal_mode=WAL")
+                conn.execute("PRAGMA synchronous=NORMAL")
+                conn.execute(_SCHEMA)
+            except (OSError, sqlite3.Error) as exc:
+                raise CacheError(f"cannot open the reply cache {self.path}: {exc}") from exc
             self._conn, self._pid = conn, os.getpid()
         return self._conn
+
+    def check(self) -> None:
+        """Open the file now (creating it): a :class:`CacheError` if that is impossible."""
+        with self._lock:
+            self._connect()
 
     def get(self, key: str) -> ProviderReply | None:
         """The stored reply for ``key``, or ``None``."""
         with self._lock:
-            row = self._connect().execute(
-                "SELECT reply FROM replies WHERE key = ?", (key,)
-            ).fetchone()
+            try:
+                row = self._connect().execute(
+                    "SELECT reply FROM replies WHERE key = ?", (key,)
+                ).fetchone()
+            except sqlite3.Error as exc:
+                raise CacheError(f"cannot read the reply cache {self.path}: {exc}") from exc
         if row is None:
             return None
         try:
@@ -137,13 +152,16 @@ class ReplyCache:
         )
         with self._lock:
             conn = self._connect()
-            conn.execute("BEGIN IMMEDIATE")
             try:
-                conn.execute("INSERT OR REPLACE INTO replies VALUES (?, ?, ?, ?, ?, ?)", payload)
-                conn.execute("COMMIT")
-            except BaseException:
-                conn.execute("ROLLBACK")
-                raise
+                conn.execute("BEGIN IMMEDIATE")
+                try:
+                    conn.execute("INSERT OR REPLACE INTO replies VALUES (?, ?, ?, ?, ?, ?)", payload)
+                    conn.execute("COMMIT")
+                except BaseException:
+                    conn.execute("ROLLBACK")
+                    raise
+            except sqlite3.Error as exc:
+                raise CacheError(f"cannot write the reply cache {self.path}: {exc}") from exc
 
     def __contains__(self, key: str) -> bool:
         with self._lock:

@@ -36,7 +36,7 @@ import hddl
 from hddl import Domain, Report, TaskAnnotations
 from hddl.parsing import extract as extract_hddl
 
-from .cache import CacheMode, ReplyCache
+from .cache import CacheError, CacheMode, ReplyCache
 from .learners import LearnerNotAvailable, get_learner, is_learner_spec
 from .prompts import (
     Example,
@@ -674,6 +674,12 @@ def learn(
     if progress is not None and saved_on_event is None:
         transport.on_event = lambda msg: say(f"    {msg}")
     try:
+        if spec is not None or repair_spec is not None:
+            try:
+                if transport.cache is not None:
+                    transport.cache.check()
+            except CacheError as exc:
+                raise LearnError(str(exc)) from exc
         if mode is not CacheMode.REPLAY:
             for s in dict.fromkeys(x for x in (spec, repair_spec) if x is not None):
                 try:

@@ -33,7 +33,7 @@ from typing import Any
 import httpx
 from pydantic import BaseModel, ConfigDict, Field
 
-from .cache import CacheMode, ReplyCache, default_cache_path, request_key
+from .cache import CacheError, CacheMode, ReplyCache, default_cache_path, request_key
 from .providers import (
     ModelSpec,
     get_provider,
@@ -322,7 +322,13 @@ class Transport:
         canon = self.canonical(spec, request, variant)
         key = request_key(canon)
         if self.cache is not None:
-            hit = self.cache.get(key)
+            try:
+                hit = self.cache.get(key)
+            except CacheError as exc:
+                if self.cache_mode is CacheMode.REPLAY:
+                    raise ProviderError(ErrorKind.REPLAY_MISS, str(exc), provider=spec.provider) from exc
+                self._warn(f"{exc}; calling the model")
+                hit = None
             if hit is not None:
                 log.info("cache hit %s for %s", key[:12], spec)
                 return self._completion(spec, key, hit, cached=True, http=[], t0=t0)
@@ -384,8 +390,16 @@ class Transport:
             self.sleep(wait)
         assert reply is not None
         if self.cache is not None:
-            self.cache.put(key, reply, provider=spec.provider, model=spec.model, request=canon)
+            try:
+                self.cache.put(key, reply, provider=spec.provider, model=spec.model, request=canon)
+            except CacheError as exc:  # the reply is still good; only the rerun loses it
+                self._warn(f"{exc}; the reply is not cached")
         return self._completion(spec, key, reply, cached=False, http=records, t0=t0)
+
+    def _warn(self, message: str) -> None:
+        log.warning("%s", message)
+        if self.on_event is not None:
+            self.on_event(f"warning: {message}")
 
     def _completion(
         self,
