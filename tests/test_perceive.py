@@ -413,3 +413,20 @@ def test_a_frame_of_the_wrong_size_is_flagged() -> None:
     scene = Scene.build(DOMAIN, ["A"], (160, 100))
     atoms, flags = read_keyframe(np.zeros((50, 80, 3), np.uint8), scene)
     assert atoms is None and flags[0].kind is FlagKind.INCONSISTENT and "80x50" in flags[0].reason
+
+
+def test_other_blocksworld_spellings(tmp_path: Path) -> None:
+    """``ontable``/``handempty`` and IPC action names: the predicates are found by name."""
+    text = (BLOCKS / "domain.pddl").read_text(encoding="utf-8")
+    for old, new in (("on-table", "ontable"), ("hand-empty", "handempty"), ("pickup", "pick-up"),
+                     ("putdown", "put-down")):
+        text = text.replace(old, new)
+    domain = hddl.parse_domain(text)
+    problem = tmp_path / "p.pddl"
+    problem.write_text(REVERSE_THREE.read_text(encoding="utf-8").replace("on-table", "ontable")
+                       .replace("hand-empty", "handempty"))
+    plan = [(n.replace("pickup", "pick-up").replace("putdown", "put-down"), a) for n, a in PLAN]
+    r = render_plan(domain, problem, plan, tmp_path / "demo", size=SMALL, fps=FPS)
+    p = perceive_blocksworld(r.video, domain, problem)
+    assert p.status is PerceptionStatus.SURE
+    assert_exact(p.states, [(a.name, a.args) for a in p.actions], r.trace_file)
