@@ -91,6 +91,7 @@ class StateAware:
         self.goal = model.goal_pos
         self._acts: dict[int, tuple[list[int], list[int]]] = {}
         self._h: dict[tuple[int, int], list[float]] = {}
+        self._closure: dict[tuple[int, int], tuple[int, list[int], dict[int, int]]] = {}
 
     def _actions(self, r: int) -> tuple[list[int], list[int]]:
         got = self._acts.get(r)
@@ -111,7 +112,7 @@ class StateAware:
                 self._acts[r] = got
         return got
 
-    def _vector(self, r: int, reached: int, dead: list[int]) -> list[float]:
+    def _vector(self, r: int, reached: int, dead: list[int], hidden: list[int]) -> list[float]:
         key = (r, reached)
         hv = self._h.get(key)
         if hv is not None:
@@ -119,6 +120,10 @@ class StateAware:
         h: list[float] = list(self.base)
         for i in dead:
             h[i] = INF
+        pre = self.pre
+        for i in hidden:
+            if reached & pre[i] != pre[i]:
+                h[i] = INF
         h.extend(INF for _ in self.model.tasks)
         changed = True
         methods = self.methods
@@ -138,14 +143,15 @@ class StateAware:
         self._h[key] = h
         return h
 
-    def __call__(self, state: int, tasks: Sequence[int]) -> float:
-        r = 0
-        reach = self.reach
-        for t in set(tasks):
-            r |= reach[t]
-        visible, hidden = self._actions(r)
+    def _relax(self, state: int, r: int, visible: list[int]) -> tuple[int, list[int], dict[int, int]]:
+        """The delete-relaxed closure of ``state`` under the actions ``visible``: the reached
+        facts, the actions never enabled, and the first achiever of each new fact (by bit)."""
+        key = (r, state)
+        got = self._closure.get(key)
+        if got is not None:
+            return got
         pre, add = self.pre, self.add
-        goal = self.goal
+        track = bool(self.goal)
         reached = state
         achiever: dict[int, int] = {}
         pending = visible
@@ -159,7 +165,7 @@ class StateAware:
                     if new:
                         reached |= new
                         grow = True
-                        if goal:
+                        if track:
                             while new:
                                 low = new & -new
                                 achiever[low] = i
@@ -167,16 +173,30 @@ class StateAware:
                 else:
                     rest.append(i)
             pending = rest
+        got = (reached, pending, achiever)
+        if len(self._closure) >= self.CACHE:
+            self._closure.clear()
+        self._closure[key] = got
+        return got
+
+    def __call__(self, state: int, tasks: Sequence[int]) -> float:
+        r = 0
+        reach = self.reach
+        for t in set(tasks):
+            r |= reach[t]
+        visible, hidden = self._actions(r)
+        reached, dead, achiever = self._relax(state, r, visible)
+        goal = self.goal
         if reached & goal != goal:
             return INF
-        dead = pending + [i for i in hidden if reached & pre[i] != pre[i]]
-        hv = self._vector(r, reached, dead)
+        hv = self._vector(r, reached, dead, hidden)
         total = 0.0
         for t in tasks:
             total += hv[t]
         if total == INF or not goal:
             return total
         # relaxed plan for the goal facts that do not hold yet
+        pre = self.pre
         open_facts = goal & ~state
         used: set[int] = set()
         while open_facts:

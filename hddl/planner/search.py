@@ -400,7 +400,7 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
             nets.append(n2)
             parents.append(i)
             node_ops.append(ops)
-            heapq.heappush(heap, (value, size, next(counter), j))
+            heapq.heappush(heap, (value, size, -next(counter), j))
     return SearchResult(Outcome.UNSOLVABLE)
 
 
