@@ -430,3 +430,14 @@ def test_other_blocksworld_spellings(tmp_path: Path) -> None:
     p = perceive_blocksworld(r.video, domain, problem)
     assert p.status is PerceptionStatus.SURE
     assert_exact(p.states, [(a.name, a.args) for a in p.actions], r.trace_file)
+
+
+def test_shrunk_keyframes_are_read_at_the_rendered_size() -> None:
+    from vision2htn.frames import load_frames
+
+    entry = next(e for e in INDEX["demos"] if e["level"] == "hard")
+    frames = load_frames(DEMOS / entry["video"], keyframes=True, max_side=200)
+    size = tuple(INDEX["size"])
+    p = perceive_blocksworld(frames, DOMAIN, BLOCKS / entry["problem_file"], size=(size[0], size[1]))
+    assert p.status is PerceptionStatus.SURE
+    assert_exact(p.states, [(a.name, a.args) for a in p.actions], DEMOS / entry["trace"])

@@ -690,6 +690,7 @@ def perceive_blocksworld(
     *,
     name: str | None = None,
     max_bridge: int = MAX_BRIDGE,
+    size: tuple[int, int] | None = None,
 ) -> Perception:
     """Read the states and actions of a Blocksworld demonstration from its pixels.
 
@@ -697,7 +698,10 @@ def perceive_blocksworld(
     ``load_frames(..., keyframes=True)``, or frames (or BGR images) read as given, one state
     each.  ``domain`` is the PDDL domain (AST or path); ``problem`` names the blocks: a problem
     (AST or path; only its objects, and the atoms of static predicates, are used),
-    ``{object: type}``, or block names.  Raises :class:`PerceptionError` for a video that cannot
+    ``{object: type}``, or block names.  ``size`` is the ``(width, height)`` the video was
+    rendered at (``trace.json``'s ``size``; default: the first frame's): frames of another size
+    (shrunk with ``max_side``) are scaled to it before they are read, so the renderer's layout
+    applies.  ``max_bridge`` bounds the action sequences tried across a gap.  Raises :class:`PerceptionError` for a video that cannot
     be read or a domain that is not Blocksworld; doubts are flags, not exceptions.
 
     >>> import tempfile
@@ -722,13 +726,17 @@ def perceive_blocksworld(
         # before reading any video: the domain decides whether there is anything to look for
         Scene.build(dom, [], (0, 0))
     source, frames = _frames_of(video_or_frames)
-    scene = Scene.build(dom, prob, frames[0].size)
+    scene = Scene.build(dom, prob, size or frames[0].size)
     world = scene.world
 
     readings: list[KeyframeState] = []
     flags: list[Flag] = []
     for pos, fr in enumerate(frames):
-        r = _read(fr.image, scene)
+        image = fr.image
+        if image.ndim == 3 and fr.size != scene.layout.size:
+            image = np.asarray(cv2.resize(image, scene.layout.size, interpolation=cv2.INTER_LINEAR),
+                               dtype=np.uint8)
+        r = _read(image, scene)
         fl = tuple(Flag(k, why, pos, fr.index) for k, why in r.problems)
         flags.extend(fl)
         readings.append(KeyframeState(
@@ -841,6 +849,7 @@ def _perceived_trace(video: Path, trace_file: Path, domain: Domain) -> Trace:
     try:
         data = json.loads(trace_file.read_text(encoding="utf-8"))
         objects = {str(k): str(v) for k, v in data["objects"].items()}
+        width, height = (int(x) for x in data["size"])
         problem_file = str(data.get("problem_file") or "")
         name = str(data.get("problem") or video.parent.name)
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
@@ -853,7 +862,7 @@ def _perceived_trace(video: Path, trace_file: Path, domain: Domain) -> Trace:
         except hddl.ParseError as exc:
             raise PerceptionError(f"{found}: cannot parse the problem of {trace_file}: {exc}") from None
     try:
-        perception = perceive_blocksworld(video, domain, source, name=name)
+        perception = perceive_blocksworld(video, domain, source, name=name, size=(width, height))
     except PerceptionError as exc:
         raise PerceptionError(f"{video}: {exc}") from None
     if perception.flags:
