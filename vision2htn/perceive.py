@@ -330,6 +330,14 @@ def _effect_predicates(e: object, out: set[str]) -> None:
         _effect_predicates(e.effect, out)
 
 
+def _require_blocksworld(domain: Domain) -> None:
+    if not bw.BlocksworldRenderer.detect(domain):
+        raise PerceptionError(
+            f"domain {domain.name!r} is not drawn by the Blocksworld renderer (it needs "
+            "predicates on/2 and on-table/1)"
+        )
+
+
 @dataclass(frozen=True)
 class Scene:
     """What the perceiver knows before it looks: the domain's Blocksworld predicates, the
@@ -363,11 +371,7 @@ class Scene:
         size: tuple[int, int],
     ) -> Scene:
         """The scene of ``problem`` (an AST, ``{object: type}``, or block names) at ``size``."""
-        if not bw.BlocksworldRenderer.detect(domain):
-            raise PerceptionError(
-                f"domain {domain.name!r} is not drawn by the Blocksworld renderer (it needs "
-                "predicates on/2 and on-table/1)"
-            )
+        _require_blocksworld(domain)
         if not isinstance(problem, Problem):
             items = problem.items() if isinstance(problem, Mapping) else ((n, "block") for n in problem)
             problem = Problem(
@@ -701,8 +705,9 @@ def perceive_blocksworld(
     ``{object: type}``, or block names.  ``size`` is the ``(width, height)`` the video was
     rendered at (``trace.json``'s ``size``; default: the first frame's): frames of another size
     (shrunk with ``max_side``) are scaled to it before they are read, so the renderer's layout
-    applies.  ``max_bridge`` bounds the action sequences tried across a gap.  Raises :class:`PerceptionError` for a video that cannot
-    be read or a domain that is not Blocksworld; doubts are flags, not exceptions.
+    applies.  ``max_bridge`` bounds the action sequences tried across a gap.  Raises
+    :class:`PerceptionError` for a video that cannot be read or a domain that is not
+    Blocksworld; doubts are flags, not exceptions.
 
     >>> import tempfile
     >>> from vision2htn.render import render_plan
@@ -722,9 +727,8 @@ def perceive_blocksworld(
         )
     except RenderError as exc:
         raise PerceptionError(str(exc)) from None
-    if not bw.BlocksworldRenderer.detect(dom):
-        # before reading any video: the domain decides whether there is anything to look for
-        Scene.build(dom, [], (0, 0))
+    # before reading any video: the domain decides whether there is anything to look for
+    _require_blocksworld(dom)
     source, frames = _frames_of(video_or_frames)
     scene = Scene.build(dom, prob, size or frames[0].size)
     world = scene.world
