@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
 import time
 
 from ..cache import CacheMode
@@ -78,16 +79,51 @@ def _learner_options(items: list[str]) -> dict[str, object]:
     return out
 
 
+class _Ticker:
+    """On a terminal, a line that counts the seconds while a model call is in flight."""
+
+    def __init__(self, t0: float) -> None:
+        self.t0 = t0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def start(self, what: str) -> None:
+        self._stop.clear()
+        began = time.perf_counter()
+
+        def tick() -> None:
+            while not self._stop.wait(1.0):
+                waited = time.perf_counter() - began
+                line = f"[{time.perf_counter() - self.t0:6.1f} s]     waiting for {what}: {waited:.0f} s"
+                print(f"\r{line}", end="", file=sys.stderr, flush=True)
+
+        self._thread = threading.Thread(target=tick, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join()
+            self._thread = None
+            print("\r\033[K", end="", file=sys.stderr, flush=True)
+
+
 def run(args: argparse.Namespace) -> int:
     from ..learn import LearnError, learn
     from ..providers import SpecError, is_provider_spec, parse_spec
     from ..transport import PriceTable, Transport
 
     t0 = time.perf_counter()
+    ticker = _Ticker(t0) if not args.quiet and sys.stderr.isatty() else None
 
     def progress(message: str) -> None:
-        if not args.quiet:
-            print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
+        if args.quiet:
+            return
+        if ticker is not None:
+            ticker.stop()
+        print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
+        if ticker is not None and ": asking " in message:
+            ticker.start(message.split(": asking ", 1)[1].split(",")[0])
 
     try:
         prices = PriceTable.load(args.prices) if args.prices else None
@@ -148,6 +184,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"vision2htn learn: {exc}", file=sys.stderr)
         return 2
     finally:
+        if ticker is not None:
+            ticker.stop()
         transport.close()
     calls = [a.call for a in result.attempts if a.call is not None]
     if calls:
