@@ -441,3 +441,21 @@ def test_shrunk_keyframes_are_read_at_the_rendered_size() -> None:
     p = perceive_blocksworld(frames, DOMAIN, BLOCKS / entry["problem_file"], size=(size[0], size[1]))
     assert p.status is PerceptionStatus.SURE
     assert_exact(p.states, [(a.name, a.args) for a in p.actions], DEMOS / entry["trace"])
+
+
+def test_static_facts_come_from_the_problem(tmp_path: Path) -> None:
+    """A predicate no action changes is not drawn: its atoms come from the problem's :init."""
+    text = (BLOCKS / "domain.pddl").read_text(encoding="utf-8")
+    text = text.replace("(hand-empty)                 ;", "(hand-empty) (heavy ?x - block) ;", 1)
+    text = text.replace(":precondition (and (on-table ?x) (clear ?x) (hand-empty))",
+                        ":precondition (and (on-table ?x) (clear ?x) (hand-empty) (not (heavy ?x)))", 1)
+    domain = hddl.parse_domain(text)
+    assert domain.predicate("heavy") is not None
+    problem = tmp_path / "p.pddl"
+    problem.write_text(REVERSE_THREE.read_text(encoding="utf-8").replace("(:init", "(:init (heavy C)"))
+    plan = PLAN[:4]
+    r = render_plan(domain, problem, plan, tmp_path / "demo", size=SMALL, fps=FPS)
+    p = perceive_blocksworld(r.video, domain, problem)
+    assert p.status is PerceptionStatus.SURE
+    assert all("(heavy C)" in s for s in p.states)
+    assert_exact(p.states, [(a.name, a.args) for a in p.actions], r.trace_file)
