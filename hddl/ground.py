@@ -357,7 +357,7 @@ class _Grounder:
         literals: Sequence[_Literal],
         relations: dict[str, _Relation],
         bound: Sequence[int] | None = None,
-    ) -> Iterator[tuple[int, ...]]:
+    ) -> list[tuple[int, ...]]:
         """All bindings of the variables (``domains[i]`` the objects variable ``i`` may take)
         under which every literal's tuple is in its relation.  ``bound`` pre-binds variables
         (-1 = free)."""
@@ -366,7 +366,7 @@ class _Grounder:
         dom_sets = [frozenset(d) for d in domains]
         for i, v in enumerate(binding):
             if v >= 0 and v not in dom_sets[i]:
-                return
+                return []
         # greedy static join order: most bound positions, then smallest relation
         order: list[tuple[_Literal, tuple[int, ...], tuple[CTerm, ...]]] = []
         is_bound = [v >= 0 for v in binding]
@@ -390,49 +390,64 @@ class _Grounder:
         free = [i for i in range(n) if not is_bound[i]]
         empty = _Relation()
         clock = self.clock
+        # per join step: relation, lookup positions and where the values come from, the first
+        # occurrences of new variables (bound from the row) and their repeats (checked)
+        steps: list[
+            tuple[_Relation, tuple[int, ...], list[CTerm], list[tuple[int, int]], list[tuple[int, int]]]
+        ] = []
+        known = [v >= 0 for v in binding]
+        for lit, positions, terms in order:
+            sources = [terms[k] for k in positions]
+            binds: list[tuple[int, int]] = []
+            repeats: list[tuple[int, int]] = []
+            for k, t in enumerate(terms):
+                if t[0] == "v" and k not in positions:
+                    if known[t[1]]:
+                        repeats.append((k, t[1]))
+                    else:
+                        known[t[1]] = True
+                        binds.append((k, t[1]))
+            steps.append((relations.get(lit.rel, empty), positions, sources, binds, repeats))
+        out: list[tuple[int, ...]] = []
+        last = len(steps)
+        free_domains = [domains[k] for k in free]
 
-        def rec(depth: int) -> Iterator[tuple[int, ...]]:
-            if depth == len(order):
+        def rec(depth: int) -> None:
+            if depth == last:
                 if not free:
-                    yield tuple(binding)
+                    out.append(tuple(binding))
                     return
-                for combo in itertools.product(*(domains[i] for i in free)):
+                for combo in itertools.product(*free_domains):
                     clock.tick()
-                    for i, v in zip(free, combo, strict=True):
-                        binding[i] = v
-                    yield tuple(binding)
-                for i in free:
-                    binding[i] = -1
+                    for k, v in zip(free, combo, strict=True):
+                        binding[k] = v
+                    out.append(tuple(binding))
+                for k in free:
+                    binding[k] = -1
                 return
-            lit, positions, terms = order[depth]
-            rel = relations.get(lit.rel, empty)
-            values = tuple(
-                terms[i][1] if terms[i][0] == "c" else binding[terms[i][1]] for i in positions
-            )
+            rel, positions, sources, binds, repeats = steps[depth]
+            values = tuple(t[1] if t[0] == "c" else binding[t[1]] for t in sources)
             for row in rel.lookup(positions, values):
                 clock.tick()
-                newly: list[int] = []
                 ok = True
-                for j, t in enumerate(terms):
-                    if t[0] == "c":
-                        continue
-                    vi = t[1]
-                    cur = binding[vi]
-                    if cur < 0:
-                        if row[j] not in dom_sets[vi]:
-                            ok = False
-                            break
-                        binding[vi] = row[j]
-                        newly.append(vi)
-                    elif cur != row[j]:
+                for k, vi in binds:
+                    v = row[k]
+                    if v not in dom_sets[vi]:
                         ok = False
                         break
+                    binding[vi] = v
                 if ok:
-                    yield from rec(depth + 1)
-                for vi in newly:
+                    for k, vi in repeats:
+                        if row[k] != binding[vi]:
+                            ok = False
+                            break
+                if ok:
+                    rec(depth + 1)
+                for _, vi in binds:
                     binding[vi] = -1
 
-        yield from rec(0)
+        rec(0)
+        return out
 
 
 def _effect_atoms(e: ast.Formula | None, positive: bool = True) -> Iterator[tuple[ast.Atom, bool]]:
@@ -1043,7 +1058,18 @@ def ground(
         for idx, vk in enumerate(var_keys):
             if vk not in used and vindex[vk] == idx:
                 domains[idx] = domains[idx][:1]
-        pre_fn = inst.compile(m.precondition, vindex, len(var_keys), where)
+        # positive static conjuncts are joined exactly, so every binding satisfies them
+        pre_rest = [
+            c
+            for c in ast.conjuncts(m.precondition)
+            if not (isinstance(c, ast.Atom) and key(c.predicate) not in g.fluent_preds)
+        ]
+        pre_fn = inst.compile(
+            ast.And(tuple(pre_rest)) if m.precondition is not None else None,
+            vindex,
+            len(var_keys),
+            where,
+        )
         cons_fn = inst.compile_constraints(m, vindex, where)
         lms.append(
             _LM(m, var_keys, domains, mlits, head, sub_terms, preds, compound, pre_fn, cons_fn)
@@ -1289,7 +1315,7 @@ def _prune(model: GroundModel) -> GroundModel:
     while True:
         # relaxed reachability of the live actions from the initial state
         reached = model.init
-        pending = [i for i in range(na) if alive[i]]
+        pending = [i for i in range(na) if alive[i] and adds[i]]
         grow = True
         while grow:
             grow = False
@@ -1302,6 +1328,10 @@ def _prune(model: GroundModel) -> GroundModel:
                 else:
                     rest.append(i)
             pending = rest
+        # actions without add effects (method preconditions among them) only need checking once
+        pending += [
+            i for i in range(na) if alive[i] and not adds[i] and reached & pres[i] != pres[i]
+        ]
         for i in pending:
             alive[i] = False
         died = bottom_up()
