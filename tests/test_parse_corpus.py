@@ -64,7 +64,7 @@ def _sane(rel: str, node: object, path: Path) -> None:
     if isinstance(node, hddl.Domain):
         assert "problem" not in path.name.lower(), rel
         assert node.name
-        assert node.actions, "a domain declares actions"
+        assert node.actions or node.methods, "a domain declares actions or methods"
         if node.methods:
             assert node.tasks, "a domain with methods declares compound tasks"
             assert all(node.task(m.task) is not None for m in node.methods), "method heads are tasks"
