@@ -459,3 +459,12 @@ def test_static_facts_come_from_the_problem(tmp_path: Path) -> None:
     assert p.status is PerceptionStatus.SURE
     assert all("(heavy C)" in s for s in p.states)
     assert_exact(p.states, [(a.name, a.args) for a in p.actions], r.trace_file)
+
+
+def test_a_folder_of_demonstrations_stands_for_each(tmp_path: Path) -> None:
+    basic = DEMOS / "basic"
+    traces = traces_for_demos([basic], DOMAIN, perceive=False)
+    assert [t.name for t in traces] == sorted(p.name for p in basic.iterdir() if p.is_dir())
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(PerceptionError, match="no demonstration in this folder"):
+        traces_for_demos([tmp_path / "empty"], DOMAIN)

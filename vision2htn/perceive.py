@@ -849,6 +849,28 @@ def _demo_files(demo: Path) -> tuple[Path | None, Path | None]:
     return demo, (trace if trace.is_file() else None)
 
 
+def _expand(demos: Sequence[str | Path]) -> list[Path]:
+    """The demonstrations, a folder of demonstration folders (like ``examples/<name>/demos``)
+    replaced by every folder below it holding a ``trace.json``, in natural order."""
+    from vision2htn.frames import natural_key
+
+    out: list[Path] = []
+    for demo in demos:
+        path = Path(demo)
+        if not path.exists():
+            raise PerceptionError(f"no such demonstration: {demo}")
+        if path.is_dir() and not (path / "demo.mp4").is_file() and not (path / "trace.json").is_file():
+            inner = sorted((t.parent for t in path.rglob("trace.json")),
+                           key=lambda p: natural_key(p.relative_to(path).as_posix()))
+            if not inner:
+                raise PerceptionError(f"{demo}: no demonstration in this folder (no demo.mp4 or "
+                                      "trace.json in it or below it)")
+            out.extend(inner)
+        else:
+            out.append(path)
+    return out
+
+
 def _perceived_trace(video: Path, trace_file: Path, domain: Domain) -> Trace:
     try:
         data = json.loads(trace_file.read_text(encoding="utf-8"))
@@ -883,7 +905,8 @@ def traces_for_demos(
     """One :class:`~vision2htn.learners.htn_maker.Trace` per demonstration, in order.
 
     A demonstration is a video (``demo.mp4``, with the renderer's ``trace.json`` beside it), a
-    folder holding both, or a ``trace.json``.  For a Blocksworld domain and a video, the states
+    folder holding both, or a ``trace.json``; a folder of demonstration folders (such as
+    ``examples/blocksworld/demos``) stands for every one below it.  For a Blocksworld domain and a video, the states
     and actions are perceived from the pixels (:func:`perceive_blocksworld`); the ``trace.json``
     beside it only names the objects (and its ``problem_file``, when found, the static facts).
     A ``trace.json`` given as the demonstration, an Overcooked (any other) domain, or
@@ -901,10 +924,8 @@ def traces_for_demos(
     """
     visual = perceive and bw.BlocksworldRenderer.detect(domain)
     out: list[Trace] = []
-    for demo in demos:
-        path = Path(demo)
-        if not path.exists():
-            raise PerceptionError(f"no such demonstration: {demo}")
+    for path in _expand(demos):
+        demo = str(path)
         video, trace_file = _demo_files(path)
         if trace_file is None:
             why = "perceiving it needs the trace.json beside it to name the objects" if visual else (
