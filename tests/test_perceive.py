@@ -468,3 +468,23 @@ def test_a_folder_of_demonstrations_stands_for_each(tmp_path: Path) -> None:
     (tmp_path / "empty").mkdir()
     with pytest.raises(PerceptionError, match="no demonstration in this folder"):
         traces_for_demos([tmp_path / "empty"], DOMAIN)
+
+
+def test_more_blocks_than_colours_are_told_apart_by_their_letters(tmp_path: Path) -> None:
+    names = [chr(ord("A") + i) for i in range(14)]  # M shares A's colour, N B's
+    init = " ".join(f"(on-table {n}) (clear {n})" for n in names[:-2])
+    init += " (on-table M) (on N M) (clear N) (hand-empty)"
+    problem = hddl.parse_problem(f"(define (problem many) (:domain blocksworld) (:objects "
+                                 f"{' '.join(names)} - block) (:init {init}) (:goal (and)))")
+    plan = [("unstack", ("N", "M")), ("stack", ("N", "A")), ("pickup", ("M",)),
+            ("stack", ("M", "B")), ("unstack", ("N", "A")), ("stack", ("N", "M"))]
+    r = render_plan(DOMAIN, problem, plan, tmp_path, size=(640, 400), fps=FPS)
+    scene = Scene.build(DOMAIN, problem, (640, 400))
+    assert sorted(b for group in scene.owners if len(group) > 1 for b in group) == ["a", "b", "m", "n"]
+    p = perceive_blocksworld(r.video, DOMAIN, problem)
+    assert p.status is PerceptionStatus.SURE, [str(f) for f in p.flags]
+    assert_exact(p.states, [(a.name, a.args) for a in p.actions], r.trace_file)
+    # too small to read the letters: flagged, not guessed
+    small = perceive_blocksworld(r.video, DOMAIN, problem, size=(320, 200))
+    assert small.status is not PerceptionStatus.SURE
+    assert any(f.kind in (FlagKind.AMBIGUOUS, FlagKind.BLOCK_MISSING) for f in small.flags)

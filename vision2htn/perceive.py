@@ -10,7 +10,9 @@ a video (``vision2htn.frames.load_frames(video, keyframes=True)``) is read back 
    leave at edges;
 2. **colours to blocks** — each block is the largest connected region of its colour; a block
    whose region is missing, too small, too large, or whose colour shows in two places is
-   *flagged* and the frame's state is not guessed;
+   *flagged* and the frame's state is not guessed.  Blocks that share a colour (more blocks than
+   the palette has colours) are told apart by comparing the layout's places with their drawn
+   images (:meth:`~vision2htn.render.blocksworld.BlocksworldRenderer.sprite`);
 3. **blocks to positions** — the renderer's fixed layout
    (:class:`~vision2htn.render.blocksworld.BlocksworldLayout`, built for the frame size and the
    problem's blocks exactly as the renderer builds it) says where a block can be: at a level of
@@ -362,6 +364,9 @@ class Scene:
     owners: tuple[tuple[str, ...], ...]
     #: quantised colour -> reference colour index (see :func:`_colour_table`)
     table: npt.NDArray[np.int16] = field(repr=False, compare=False)
+    #: the drawn image of every block that shares its colour with another (more blocks than
+    #: the palette has colours): those are told apart by their letters
+    sprites: Mapping[str, Image] = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def build(
@@ -405,7 +410,12 @@ class Scene:
         refs = [*by_colour, *scene_colours]
         owners = tuple(tuple(v) for v in by_colour.values()) + ((),) * len(scene_colours)
         colours = np.array(refs, np.int32)
-        return cls(world, layout, roles, static, colours, owners, _colour_table(colours))
+        shared = [b for group in owners if len(group) > 1 for b in group]
+        sprites: dict[str, Image] = {}
+        if shared:
+            drawer = bw.BlocksworldRenderer(world, size=layout.size, fps=1.0)
+            sprites = {b: drawer.sprite(b).astype(np.int16) for b in shared}
+        return cls(world, layout, roles, static, colours, owners, _colour_table(colours), sprites)
 
 
 # --------------------------------------------------------------------------------------------
@@ -466,9 +476,10 @@ def _read(image: Image, scene: Scene) -> _Reading:
     for idx, owners in enumerate(scene.owners):
         if not owners:
             continue
-        names = ", ".join(scene.world.obj(b) for b in owners)
         if len(owners) > 1:
-            problems.append((FlagKind.AMBIGUOUS, f"blocks {names} share a colour"))
+            found, doubts = _shared_colour(image, labels, scene, idx, owners)
+            sightings.extend(found)
+            problems.extend(doubts)
             continue
         block = owners[0]
         spelled = scene.world.obj(block)
@@ -542,6 +553,64 @@ def _read(image: Image, scene: Scene) -> _Reading:
     if more:
         return _Reading(None, tuple(sightings), tuple(more), 0.0)
     return _Reading(atoms, tuple(sightings), (), round(max(0.0, quality), 4))
+
+
+def _places(L: bw.BlocksworldLayout) -> list[tuple[int, int | None, tuple[int, int, int, int]]]:
+    """Every place a block can be in a still frame: ``(slot, level, rect)``, level ``None``
+    for held (under the gripper, which waits above a slot)."""
+    out: list[tuple[int, int | None, tuple[int, int, int, int]]] = []
+    for slot in range(len(L.slot_x)):
+        for level in range(len(L.blocks)):
+            out.append((slot, level, L.block_rect(slot, level)))
+        x0 = L.slot_x[slot] - L.block_w // 2
+        out.append((slot, None, (x0, L.carry_top, x0 + L.block_w, L.carry_top + L.block_h)))
+    return out
+
+
+def _shared_colour(
+    image: Image, labels: npt.NDArray[np.int16], scene: Scene, idx: int, owners: Sequence[str]
+) -> tuple[list[BlockSighting], list[tuple[FlagKind, str]]]:
+    """Blocks of one colour, told apart by their letters: every place of the layout mostly of
+    that colour holds the one whose drawn image it resembles most (clearly more than the
+    others); each of the blocks must be at exactly one place."""
+    L = scene.layout
+    world = scene.world
+    expected = L.block_w * L.block_h
+    at: dict[str, list[tuple[int, int | None, tuple[int, int, int, int]]]] = {b: [] for b in owners}
+    problems: list[tuple[FlagKind, str]] = []
+    inset = max(2, min(L.block_w, L.block_h) // 8)
+    for slot, level, (x0, y0, x1, y1) in _places(L):
+        if y0 < 0 or y1 > labels.shape[0] or x0 < 0 or x1 > labels.shape[1]:
+            continue
+        inner = labels[y0 + inset : y1 - inset, x0 + inset : x1 - inset]
+        if inner.size == 0 or np.count_nonzero(inner == idx) < 0.5 * inner.size:
+            continue
+        crop = image[y0:y1, x0:x1].astype(np.int16)
+        diffs = sorted((float(np.abs(crop - scene.sprites[b]).mean()), b) for b in owners)
+        (best, block), (second, other) = diffs[0], diffs[1]
+        if best > 0.85 * second:
+            where = f"slot {slot}, " + ("held" if level is None else f"level {level}")
+            problems.append((FlagKind.AMBIGUOUS, f"cannot tell block {world.obj(block)} from "
+                             f"{world.obj(other)} by its letter ({where})"))
+            continue
+        at[block].append((slot, level, (x0, y0, x1, y1)))
+    for b in owners:
+        spelled = world.obj(b)
+        if not at[b]:
+            problems.append((FlagKind.BLOCK_MISSING, f"block {spelled} not found (it shares its "
+                             "colour with " + ", ".join(world.obj(o) for o in owners if o != b)
+                             + ")"))
+        elif len(at[b]) > 1:
+            problems.append((FlagKind.AMBIGUOUS, f"block {spelled} seems to be in {len(at[b])} "
+                             "places"))
+    if problems:
+        return [], problems
+    found = []
+    for b in owners:
+        slot, level, (x0, y0, x1, y1) = at[b][0]
+        found.append(BlockSighting(world.obj(b), slot, level, ((x0 + x1 - 1) / 2, (y0 + y1 - 1) / 2),
+                                   expected, expected, 0.0))
+    return found, []
 
 
 def _atoms(

@@ -387,6 +387,11 @@ class BlocksworldRenderer(Renderer):
         cv2.putText(img, text, org, font, scale, ink, thick, cv2.LINE_AA)
         return img
 
+    def sprite(self, block: str) -> Image:
+        """The image of ``block`` (any case) as drawn: colour, outline and name, ``block_h`` by
+        ``block_w`` (``vision2htn.perceive`` tells blocks of one colour apart with it)."""
+        return self._sprites[self.layout.slot_of(block)].copy()
+
     # ------------------------------------------------------------------------------ drawing
 
     def _paste(self, img: Image, sprite: Image, x0: int, y0: int) -> None:
