@@ -164,3 +164,30 @@ def test_sample_prompt_groups_by_declaration() -> None:
     text = report.to_prompt()
     assert "In method root_deliver_dish_single_agent:" in text
     assert "line 538:" in text and "> :task (root_deliver_dish ?a ?d ?del)" in text
+
+
+def _study_problems() -> list[str]:
+    root = corpora_root()
+    if root is None:
+        return []
+    base = root / "vision2htn" / "planning_files"
+    return sorted(str(p.relative_to(root)) for p in base.glob("*/pddl_problems/*/*.pddl"))
+
+
+@pytest.mark.parametrize("rel", _study_problems() or ["<no corpora>"])
+def test_study_pddl_problems(rel: str) -> None:
+    """The study's PDDL problems against its PDDL domains: four Overcooked problems use an
+    undeclared object 'pot2' (a real flaw of the data); everything else is clean."""
+    root = require_corpora()
+    kind = rel.split("/")[2]
+    report = hddl.validate(root / PDDL[kind], root / rel)
+    flawed = {
+        "hard/prob_onion_tomato_3loc_2connect_2pot_3recipes.pddl",
+        "hard/prob_onion_tomato_3loc_3agents_3recipes.pddl",
+        "hard/prob_onion_tomato_5loc_2connect_2pot_3recipes.pddl",
+        "intermediate/prob_onion_3loc_2connect_2pot_forced_collab.pddl",
+    }
+    if kind == "overcooked" and "/".join(rel.split("/")[-2:]) in flawed:
+        assert [(d.code, "pot2" in d.message) for d in report.errors] == [("H118", True)], report.to_text()
+    else:
+        assert report.ok, report.to_text()

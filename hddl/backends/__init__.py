@@ -10,4 +10,3 @@ PANDA planning chain returns a :class:`~hddl.planner.result.PlanResult`.  Tools 
 
 from __future__ import annotations
 
-__all__ = ["hddl_parser", "panda", "process"]
