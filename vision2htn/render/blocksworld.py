@@ -390,7 +390,7 @@ class BlocksworldRenderer(Renderer):
     def sprite(self, block: str) -> Image:
         """The image of ``block`` (any case) as drawn: colour, outline and name, ``block_h`` by
         ``block_w`` (``vision2htn.perceive`` tells blocks of one colour apart with it)."""
-        return self._sprites[self.layout.slot_of(block)].copy()
+        return np.array(self._sprites[self.layout.slot_of(block)], dtype=np.uint8)
 
     # ------------------------------------------------------------------------------ drawing
 
