@@ -61,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
     if args.backend in ("native", "all"):
         report = validate(args.domain, args.problem, plan=args.plan, against=args.against, strict=args.strict)
     if args.backend in ("panda", "hddl-parser", "all"):
-        from ..backends import hddl_parser, panda
+        from ..backends import hddl_parser as hddl_parser
+        from ..backends import panda as panda
 
         tools = {"panda": [panda], "hddl-parser": [hddl_parser], "all": [panda, hddl_parser]}[args.backend]
         for mod in tools:
