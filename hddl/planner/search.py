@@ -38,7 +38,7 @@ __all__ = ["Limits", "Outcome", "SearchResult", "search"]
 
 INF = float("inf")
 #: models up to this many methods plus actions get the state-aware heuristic in best-first search
-STATE_HEURISTIC_LIMIT = 4000
+STATE_HEURISTIC_LIMIT = 100_000
 #: the first network-length bound of the iterative-deepening DFS in "auto", and the last
 DFS_BOUND = 256
 DFS_MAX_BOUND = 1 << 16
