@@ -219,7 +219,7 @@ class ParseError(Exception):
     ...     hddl.parse("(define (domain d)")
     ... except hddl.ParseError as e:
     ...     print(e.diagnostics[0].code)
-    H001
+    H009
     """
 
     def __init__(self, diagnostics: Iterable[Diagnostic], sources: dict[str, Source] | None = None):
