@@ -8,7 +8,11 @@ Two constructions (see ``docs/goal-problems.md``):
     with it; the initial task network holds one task per mapped atom, ordered where the tasks
     suggest an order (a task whose effect another task needs comes first; an atom about an
     object comes before atoms that use the object as a support, so Blocksworld towers are built
-    bottom-up), otherwise unordered.  The ``:goal`` is kept.
+    bottom-up).  By default (``order="total"``) the network is then totally ordered — a
+    topological order of those dependencies, ties broken by the order of the goal's atoms —
+    because an unordered network of n goal tasks lets every planner interleave them in n! ways
+    (the study's hand-written problems listed their tasks in order too); ``order="partial"``
+    keeps only the dependencies.  The ``:goal`` is kept.
 *wrapper* (otherwise, or when no goal atom maps to a task):
     a new compound task ``achieve-goals`` with one method without precondition or subtasks and
     one method per root task (parameters: the root task's) whose subtasks are that root task and
@@ -41,6 +45,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Literal
 
 from . import codes
 from .ast import (
@@ -76,6 +81,9 @@ from .ast import (
 from .diagnostics import Diagnostic, ParseError, Report, Severity
 from .roots import RootMode, root_tasks
 from .source import Source, Span
+
+#: how the tasks mapped from goal atoms are ordered in the initial network
+OrderMode = Literal["total", "partial"]
 
 __all__ = [
     "WRAPPER_TASK",
@@ -588,7 +596,9 @@ def _order(mapped: list[_Mapped]) -> list[tuple[int, int]]:
     return edges
 
 
-def _task_network(domain: Domain, problem: Problem, mapped: list[_Mapped], names: _Names) -> InitialNetwork:
+def _task_network(
+    domain: Domain, problem: Problem, mapped: list[_Mapped], names: _Names, *, total_order: bool = False
+) -> InitialNetwork:
     params: list[Parameter] = []
     taken: set[str] = set()
     subtasks: list[Subtask] = []
@@ -622,6 +632,17 @@ def _task_network(domain: Domain, problem: Problem, mapped: list[_Mapped], names
                 if len(order) == n:
                     subtasks = [replace(subtasks[i], id=f"task{k}") for k, i in enumerate(order)]
                     total = True
+    if not total and total_order:
+        # a topological order of the dependencies; ties go to the earlier goal atom
+        preds: dict[int, set[int]] = {i: set() for i in range(n)}
+        for i, j in edges:
+            preds[j].add(i)
+        placed: list[int] = []
+        while len(placed) < n:
+            nxt_i = min(i for i in range(n) if i not in placed and preds[i] <= set(placed))
+            placed.append(nxt_i)
+        subtasks = [replace(subtasks[i], id=f"task{k}") for k, i in enumerate(placed)]
+        total = True
     if total:
         network = TaskNetwork(tuple(subtasks), ordered=True)
     else:
@@ -640,13 +661,19 @@ def build_goal_problem(
     *,
     tasks: TaskAnnotations | str | os.PathLike[str] | None = None,
     roots: RootMode | str = "auto",
+    order: OrderMode | str = "total",
 ) -> GoalProblem:
     """The goal problem with everything around it (:class:`GoalProblem`): the domain to plan
     with, the problem, the construction used and warnings.
 
-    ``pddl_problem`` and ``tasks`` are ASTs, paths or text.  Raises :class:`GoalProblemError`
-    for a flawed PDDL problem or a domain without compound tasks.
+    ``pddl_problem`` and ``tasks`` are ASTs, paths or text.  ``order`` (task mapping only):
+    ``"total"`` (default) orders the mapped tasks totally — a topological order of the
+    dependencies between them, ties broken by the order of the goal's atoms — and
+    ``"partial"`` keeps only the dependencies.  Raises :class:`GoalProblemError` for a flawed
+    PDDL problem or a domain without compound tasks.
     """
+    if order not in ("total", "partial"):
+        raise ValueError(f"order must be 'total' or 'partial', not {order!r}")
     source_problem = _load_problem(pddl_problem)
     problem, diags = _check_problem(domain, source_problem)
     errors = [d for d in diags if d.severity is Severity.ERROR]
@@ -670,7 +697,7 @@ def build_goal_problem(
                 codes.make("H944", f"no annotated task achieves the goal atom {_atom_text(g)}; it is enforced by the :goal only", g.span, context=f"problem {problem.name}")
             )
         if mapped:
-            htn = _task_network(domain, problem, mapped, names)
+            htn = _task_network(domain, problem, mapped, names, total_order=order == "total")
             mapping = tuple(
                 (_atom_text(m.goal), _atom_text(Atom(s.task, s.args)))
                 for m, s in zip(mapped, _match_subtasks(htn, mapped), strict=True)
@@ -726,13 +753,14 @@ def goal_domain_and_problem(
     *,
     tasks: TaskAnnotations | str | os.PathLike[str] | None = None,
     roots: RootMode | str = "auto",
+    order: OrderMode | str = "total",
 ) -> tuple[Domain, Problem]:
     """The domain to plan with and the goal problem (see the module docstring).
 
     In wrapper mode the domain is extended by ``achieve-goals``; with annotated tasks that map
     the goal it is ``domain`` itself.  Raises :class:`GoalProblemError` for a flawed problem.
     """
-    g = build_goal_problem(domain, pddl_problem, tasks=tasks, roots=roots)
+    g = build_goal_problem(domain, pddl_problem, tasks=tasks, roots=roots, order=order)
     return g.domain, g.problem
 
 
@@ -742,6 +770,7 @@ def goal_problem(
     *,
     tasks: TaskAnnotations | str | os.PathLike[str] | None = None,
     roots: RootMode | str = "auto",
+    order: OrderMode | str = "total",
 ) -> Problem:
     """An HDDL problem for ``domain`` made from a PDDL problem (``:objects``, ``:init`` and
     ``:goal`` kept, an initial task network added).
@@ -760,4 +789,4 @@ def goal_problem(
     >>> p.htn.network.subtasks
     ((task0 (Finish A)),)
     """
-    return build_goal_problem(domain, pddl_problem, tasks=tasks, roots=roots).problem
+    return build_goal_problem(domain, pddl_problem, tasks=tasks, roots=roots, order=order).problem

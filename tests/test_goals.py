@@ -262,11 +262,15 @@ def test_study_blocksworld_task_mapping() -> None:
 def test_study_overcooked_task_mapping_is_unordered() -> None:
     domain = hddl.parse_domain(_study() / "outputs-sample" / "overcooked_basic_openai_withTask_withExample.hddl")
     tasks = _study() / "planning_files" / "overcooked" / "overcooked_predefined_tasks.pddl"
-    g = build_goal_problem(domain, _first_problem("overcooked"), tasks=tasks)
+    g = build_goal_problem(domain, _first_problem("overcooked"), tasks=tasks, order="partial")
     assert g.problem.htn is not None
     net = g.problem.htn.network
     assert [repr(s) for s in net.subtasks] == ["(task0 (t-serve-dish soup1))", "(task1 (t-serve-dish soup2))"]
     assert not net.ordered and net.ordering == ()
+    # by default the independent goal tasks are put in the goal's order
+    total = build_goal_problem(domain, _first_problem("overcooked"), tasks=tasks).problem.htn
+    assert total is not None and total.network.ordered
+    assert [repr(s) for s in total.network.subtasks] == [repr(s) for s in net.subtasks]
 
 
 _UNDECLARED_POT2 = [

@@ -279,6 +279,8 @@ class _Learned:
     method: Method
     pre_set: frozenset[tuple[bool, str, tuple[str, ...]]]
     signature: tuple[str, tuple[str, ...]]
+    #: how many trace segments this method explains (itself and the ones it subsumes)
+    support: int = 1
 
 
 @dataclass
@@ -289,6 +291,8 @@ class HTNMakerOptions:
     max_subtasks: int = 4
     #: the most steps a regression may look back over
     max_lookback: int = 40
+    #: the most search nodes of one regression (it branches over actions and task instances)
+    max_nodes: int = 4000
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -432,63 +436,68 @@ class _Session:
             return []
         out: list[_Candidate] = []
         seen: set[tuple[tuple[_Step, ...], frozenset[Literal]]] = set()
-        for prefer_tasks in (False, True):
-            needed = set(goal)
-            steps: list[_Step] = []
-            p = j
-            lowest = max(0, j - self.options.max_lookback)
-            while p > lowest and len(steps) < self.options.max_subtasks:
-                chosen: _Step | None = None
-                new_needed: set[Literal] | None = None
-                options: list[tuple[_Step, set[Literal]]] = []
-                pre, adds, dels, supplied = step_info[p - 1]
-                if needed & supplied:
-                    clobbers = {
-                        lit for lit in needed - supplied
-                        if (lit[0] and (lit[1], lit[2]) in dels) or (not lit[0] and (lit[1], lit[2]) in adds)
-                    }
-                    if not clobbers:
-                        name, targs = trace.actions[p - 1]
-                        options.append(
-                            (
-                                _Step(sch.action(name).name, tuple(key(x) for x in targs), False, p - 1, p),
-                                (needed - supplied) | pre,
-                            )
-                        )
-                if prefer_tasks or not options:
-                    for inst in sorted(instances, key=lambda s: (s.start, key(s.task.name), s.args)):
-                        if inst.end != p or inst.start >= p:
-                            continue
-                        if key(inst.task.name) == key(task.name) and inst.args == args and not steps:
-                            continue  # a method whose only step is its own task is useless
-                        eff = _task_effect_literals(inst.task, inst.args) or set()
-                        ipre = _task_pre_literals(inst.task, inst.args) or set()
-                        if needed & eff:
-                            st = _Step(inst.task.name, inst.args, True, inst.start, inst.end)
-                            options.insert(0 if prefer_tasks else len(options), (st, (needed - eff) | ipre))
-                            break
-                if options:
-                    chosen, new_needed = options[0]
-                elif not steps:
-                    break  # the last step must be relevant
-                if chosen is not None and new_needed is not None:
-                    steps.insert(0, chosen)
-                    needed = new_needed
-                    p = chosen.start
-                else:
-                    p -= 1
-                if (
-                    steps
-                    and _holds_literals(needed, states[p])
-                    and _holds_literals(own_pre, states[p])
-                    and self._achieves_own(goal, args, states[p])
-                ):
-                    sig = (tuple(steps), frozenset(needed | own_pre))
-                    if sig not in seen:
-                        seen.add(sig)
-                        out.append(
-                            _Candidate(task, args, tuple(steps), frozenset(needed | own_pre), trace.name, p, j)
-                        )
+        lowest = max(0, j - self.options.max_lookback)
+        nodes = [0]
+
+        def options_at(p: int, needed: set[Literal], steps: list[_Step]) -> tuple[list[tuple[_Step, set[Literal]]], bool]:
+            """The relevant steps ending at ``p`` (the action first, then task instances), and
+            whether the action there is irrelevant (so it may be skipped)."""
+            opts: list[tuple[_Step, set[Literal]]] = []
+            pre, adds, dels, supplied = step_info[p - 1]
+            relevant = bool(needed & supplied)
+            if relevant:
+                clobbers = [
+                    lit for lit in needed - supplied
+                    if (lit[0] and (lit[1], lit[2]) in dels) or (not lit[0] and (lit[1], lit[2]) in adds)
+                ]
+                if not clobbers:
+                    name, targs = trace.actions[p - 1]
+                    st = _Step(sch.action(name).name, tuple(key(x) for x in targs), False, p - 1, p)
+                    opts.append((st, (needed - supplied) | pre))
+            longest: dict[tuple[str, tuple[str, ...]], _Instance] = {}
+            for inst in instances:
+                if inst.end != p or inst.start >= p:
+                    continue
+                k = (key(inst.task.name), inst.args)
+                if k not in longest or inst.start < longest[k].start:
+                    longest[k] = inst
+            for k in sorted(longest):
+                inst = longest[k]
+                if k == (key(task.name), args) and not steps:
+                    continue  # a method whose only step is its own task is useless
+                eff = _task_effect_literals(inst.task, inst.args) or set()
+                # a task instance is relevant for what it achieves about its own arguments; one
+                # that would only supply an argument-free literal (the free gripper) as a side
+                # effect gives methods that call tasks for nothing
+                own = {lit for lit in eff if set(lit[2]) & set(inst.args)} if inst.args else eff
+                if needed & own:
+                    ipre = _task_pre_literals(inst.task, inst.args) or set()
+                    opts.append((_Step(inst.task.name, inst.args, True, inst.start, inst.end), (needed - eff) | ipre))
+            return opts, not relevant
+
+        def visit(p: int, needed: set[Literal], steps: list[_Step]) -> None:
+            nodes[0] += 1
+            if nodes[0] > self.options.max_nodes:
+                return
+            if (
+                steps
+                and _holds_literals(needed, states[p])
+                and _holds_literals(own_pre, states[p])
+                and self._achieves_own(goal, args, states[p])
+            ):
+                sig = (tuple(steps), frozenset(needed | own_pre))
+                if sig not in seen:
+                    seen.add(sig)
+                    out.append(_Candidate(task, args, tuple(steps), frozenset(needed | own_pre), trace.name, p, j))
+            if len(steps) >= self.options.max_subtasks or p <= lowest:
+                return
+            opts, skippable = options_at(p, needed, steps)
+            for st, new_needed in opts:
+                visit(st.start, new_needed, [st, *steps])
+            if skippable and steps:  # the last step must be relevant; earlier ones may be skipped
+                visit(p - 1, needed, steps)
+
+        visit(j, set(goal), [])
         return out
 
 
@@ -626,9 +635,13 @@ def learn(
             method = _lift(cand, domain, trace.objects)
             steps = tuple(key(st.name) for st in cand.steps)
             item = _Learned(method, _normalise_pre(method), (key(cand.task.name), steps))
-            if any(_subsumes(old, item) for old in learned):
+            general = next((old for old in learned if _subsumes(old, item)), None)
+            if general is not None:
+                general.support += 1
                 continue
-            learned = [old for old in learned if not _subsumes(item, old)]
+            replaced = [old for old in learned if _subsumes(item, old)]
+            item.support += sum(old.support for old in replaced)
+            learned = [old for old in learned if old not in replaced]
             learned.append(item)
 
     # base methods: the task's effect already holds
@@ -649,12 +662,24 @@ def learn(
         )
     counters: dict[str, int] = {}
     # actions-first ordering: methods whose first subtask is an action come before recursive ones
-    learned.sort(key=lambda it: (key(it.method.task), len(it.method.network.subtasks), it.signature))
+    # a depth-first planner tries methods in order: the ones the demonstrations used most come
+    # first, shorter ones before longer ones among equals
+    learned.sort(
+        key=lambda it: (key(it.method.task), -it.support, len(it.method.network.subtasks), it.signature)
+    )
     for it in learned:
         n = counters[key(it.method.task)] = counters.get(key(it.method.task), 0) + 1
         m = it.method
         methods.append(
-            Method(f"m-{m.task}-{n}", m.parameters, m.task, m.task_args, m.network, m.precondition, comments=m.comments)
+            Method(
+                f"m-{m.task}-{n}",
+                m.parameters,
+                m.task,
+                m.task_args,
+                m.network,
+                m.precondition,
+                comments=(*m.comments, f"explains {it.support} demonstrated segment(s)"),
+            )
         )
     out_tasks = tuple(
         Task(t.name, t.parameters, comments=("ROOT TASK",) if t.effect is not None else ())
