@@ -6,6 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import hddl
 from hddl.diagnostics import Severity
@@ -144,3 +146,25 @@ def test_cli_reports_and_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
     good.write_text("(define (domain d) (:action a))")
     assert main(["parse", str(good), "--json"]) == 0
     assert '"kind": "Domain"' in capsys.readouterr().out
+
+
+_WORDS = ["(", ")", "(", ")", "define", "domain", "problem", "tasks", "d", ":predicates", ":action",
+          ":method", ":task", ":parameters", ":parameter", ":precondition", ":effect", ":subtasks",
+          ":ordering", ":init", ":objects", ":htn", ":goal", "and", "not", "or", "forall", "when",
+          "=", "<", "-", "?x", "?y", "a", "b", "1", "2.5", ":typing", ";c\n", "\n", "either",
+          "increase", "(total-cost)", ":requirements", ":types", ":causallinks", "sortof"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.sampled_from(_WORDS), max_size=40), st.sampled_from(["domain", "problem", "tasks"]))
+def test_load_never_raises(words: list[str], kind: str) -> None:
+    text = f"(define ({kind} x) " + " ".join(words)
+    parsed = load(text)
+    for d in parsed.report:
+        assert d.span is not None and d.span.line >= 1 and d.span.column >= 1
+        assert d.code.startswith("H0")
+    if parsed.report.ok and parsed.node is not None:
+        assert hddl.parse(text) == parsed.node
+    else:
+        with pytest.raises(hddl.ParseError):
+            hddl.parse(text)
