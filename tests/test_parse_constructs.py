@@ -227,3 +227,9 @@ def test_spans_point_into_the_file() -> None:
 @pytest.mark.parametrize("name", sorted(p.name for p in FIX.iterdir()))
 def test_every_fixture_is_clean(name: str) -> None:
     parse(name)
+
+
+def test_byte_order_mark_and_crlf() -> None:
+    d = hddl.parse_domain("\ufeff(define (domain d)\r\n  (:action a))\r\n")
+    a = d.actions[0]
+    assert a.span is not None and (a.span.line, a.span.column) == (2, 3)

@@ -17,7 +17,7 @@ import re
 from bisect import bisect_left
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from itertools import accumulate
+from itertools import accumulate, repeat
 from operator import sub
 from typing import Any, cast
 
@@ -26,8 +26,9 @@ from lark.lexer import Lexer, LexerState
 __all__ = ["TOKEN_RE", "Block", "Tok", "TokenLexer", "Tokens", "tokenize"]
 
 #: words, parentheses and comments; whitespace is skipped by ``finditer``
-TOKEN_RE = re.compile(r"[()]|;[^\n]*|[^\s();]+")
-_PIECE_RE = re.compile(r"\s*(?:[()]|;[^\n]*|[^\s();]+)")
+TOKEN_RE = re.compile(r"[()]|;[^\n]*|[^\s();\ufeff]+")
+#: a token with the whitespace (and byte-order marks) before it
+_PIECE_RE = re.compile(r"[\s\ufeff]*(?:[()]|;[^\n]*|[^\s();\ufeff]+)")
 _COMMENT_RE = re.compile(r";[^\n]*")
 _NUMBER_RE = re.compile(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?\Z")
 
@@ -55,6 +56,10 @@ class Tok:
         return f"Tok({self.type}, {self.value!r}, {self.start_pos})"
 
 
+#: what ``\s`` matches (``str.lstrip`` needs them spelt out to strip a byte-order mark too)
+_SPACE = " \t\n\r\f\v\ufeff\x1c\x1d\x1e\x1f\x85\xa0\u1680\u2000\u2001\u2002\u2003\u2004\u2005\u2006\u2007\u2008\u2009\u200a\u2028\u2029\u202f\u205f\u3000"
+
+
 @dataclass(slots=True)
 class Tokens:
     """The tokens of a whole text: parallel lists of values and start offsets; comments apart."""
@@ -73,7 +78,7 @@ def tokenize(text: str) -> Tokens:
     """
     pieces = _PIECE_RE.findall(text)
     ends = list(accumulate(map(len, pieces)))
-    values = list(map(str.lstrip, pieces))
+    values = list(map(str.lstrip, pieces, repeat(_SPACE)))
     starts = list(map(sub, ends, map(len, values)))
     comments: list[tuple[int, str]] = []
     if ";" in text:
