@@ -55,7 +55,12 @@ def _looks_like_path(x: object) -> bool:
 
 
 def load_input(
-    x: Input, kind: str, expected: type, sources: dict[str, Source], diagnostics: list[Diagnostic]
+    x: Input,
+    kind: str,
+    expected: type,
+    sources: dict[str, Source],
+    diagnostics: list[Diagnostic],
+    label: str | None = None,
 ) -> Any:
     """An AST of type `expected` from an AST, text or a path; syntax (and I/O) diagnostics are
     appended, the source is recorded; None when nothing usable could be built."""
@@ -78,7 +83,8 @@ def load_input(
             return None
         text, filename = src.text, str(x)
     elif isinstance(x, str):
-        text = x
+        # texts get a name of their own, so a domain's and a problem's snippets never mix
+        text, filename = x, label or f"<{kind}>"
     else:
         diagnostics.append(codes.make("H001", f"cannot validate a {type(x).__name__} as a {kind}", None))
         return None
@@ -155,7 +161,7 @@ def validate(
     sources: dict[str, Source] = {}
     dom = load_input(domain, "domain", Domain, sources, diags)
     prob = load_input(problem, "problem", Problem, sources, diags) if problem is not None else None
-    pddl = load_input(against, "domain", Domain, sources, diags) if against is not None else None
+    pddl = load_input(against, "domain", Domain, sources, diags, "<against>") if against is not None else None
     plan_node = load_input(plan, "plan", Plan, sources, diags) if plan is not None else None
     if dom is None:
         return _finish(diags, sources)

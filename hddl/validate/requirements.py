@@ -84,7 +84,7 @@ def check_requirements(ck: Checker, domain: Domain, problem: Problem | None = No
             continue
         ck.emit(
             "H502",
-            f"{_DESCRIBE[feature]} is used, but the requirement {flags[0]} is not declared",
+            f"the domain uses {_DESCRIBE[feature]}, but the requirement {flags[0]} is not declared",
             span,
             context=context,
             hint=f"add {flags[0]} to (:requirements ...)",
