@@ -9,7 +9,7 @@ For every domain in ``$HDDL_CORPORA/vision2htn/outputs-sample`` and every PDDL p
 family (Blocksworld or Overcooked; basic, intermediate and hard) the script builds a goal problem
 with :func:`hddl.goals.build_goal_problem` -- the ``achieve-goals`` wrapper (``--mode wrapper``,
 the default), the task mapping with the family's ``*_predefined_tasks.pddl`` (``--mode tasks``),
-or both -- solves it with :func:`hddl.plan` within ``--timeout`` seconds and verifies every
+or both (then task-mode runs whose goal problem falls back to the wrapper are not repeated) -- solves it with :func:`hddl.plan` within ``--timeout`` seconds and verifies every
 returned plan with :func:`hddl.verify`.  It prints a Markdown table (status, seconds, plan
 length, verified) and a summary; the goal is that every problem is solved or proven unsolvable
 within the time limit.
@@ -17,8 +17,8 @@ within the time limit.
 Each problem runs in a child process with a hard wall-clock limit (``--timeout`` + 30 s), so a
 planner that overruns its own limit cannot stall the study.  The time reported is the planner's
 own (``PlanStats.time_total``: grounding and search).  PDDL problems the goal-problem builder
-rejects (the study has some with undeclared objects) are listed as ``invalid problem`` with the
-located reason.  ``--out`` keeps the rows as JSON, rewritten atomically after each problem;
+rejects (the study has some with undeclared objects) are listed as ``invalid problem``, domains
+with validator errors as ``invalid domain``, each with the located reason.  ``--out`` keeps the rows as JSON, rewritten atomically after each problem;
 ``--resume`` skips the rows already there.
 """
 
@@ -81,6 +81,12 @@ def run_one(job: dict[str, str], timeout: float) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         domain = hddl.parse_domain(job["domain"])
+        errors = hddl.validate(domain).errors
+        if errors:
+            err = errors[0]
+            at = f"line {err.span.line}: " if err.span is not None else ""
+            row.update(status="invalid domain", message=f"{err.code} {at}{err.message}")
+            return row
         built = build_goal_problem(domain, job["problem"], tasks=job["tasks"] if job["mode"] == "tasks" else None)
     except GoalProblemError as e:
         first = e.report.errors[0] if e.report.errors else None
@@ -104,6 +110,19 @@ def run_one(job: dict[str, str], timeout: float) -> dict[str, Any]:
         if not report.ok:
             row["message"] = report.to_text(min_severity=hddl.Severity.ERROR, summary=False).splitlines()[0]
     return row
+
+
+def _maps_to_tasks(job: dict[str, str]) -> bool:
+    """True when the task mapping gives a network of tasks (no fallback to the wrapper)."""
+    import hddl
+    from hddl.goals import GoalMode, GoalProblemError, build_goal_problem
+
+    try:
+        domain = hddl.parse_domain(job["domain"])
+        built = build_goal_problem(domain, job["problem"], tasks=job["tasks"])
+    except (GoalProblemError, hddl.ParseError):
+        return False
+    return built.mode is GoalMode.TASKS
 
 
 def _run_child(job: dict[str, str], timeout: float) -> dict[str, Any]:
@@ -201,8 +220,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.resume and args.out is not None and args.out.is_file():
         rows = json.loads(args.out.read_text(encoding="utf-8"))
     done = {_key(r) for r in rows}
+    skipped = 0
     for i, job in enumerate(jobs, 1):
         if _key(job) in done:
+            continue
+        if job["mode"] == "tasks" and "wrapper" in modes and not _maps_to_tasks(job):
+            skipped += 1  # the goal problem falls back to the wrapper: the wrapper row covers it
             continue
         row = _run_child(job, args.timeout)
         rows.append(row)
@@ -214,6 +237,9 @@ def main(argv: list[str] | None = None) -> int:
     print(table(rows))
     print()
     print(summary(rows, args.timeout))
+    if skipped:
+        print(f"{skipped} task-mode runs skipped: no goal atom maps to a task (or the problem is invalid), "
+              "so the goal problem is the wrapper's")
     bad = [r for r in rows if r.get("verified") is False]
     return 1 if bad else 0
 
