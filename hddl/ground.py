@@ -158,7 +158,7 @@ class GroundModel:
     #: False when the goal is unsatisfiable by construction (a static goal fact is false)
     goal_possible: bool = True
     total_order: bool = True
-    stats: dict[str, float | int] = field(default_factory=dict)
+    stats: dict[str, float | int | str] = field(default_factory=dict)
 
     @property
     def top(self) -> int:
@@ -866,17 +866,148 @@ def _network_preds(
     return order, tuple(frozenset(pos[j] for j in closure[i]) for i in order)
 
 
+_TASK_REL = "\x00task:"
+_ACTION_REL = "\x00action:"
+
+RawMethod = tuple[int, tuple[int, ...], GF]  # (lifted method index, binding, precondition)
+
+
+class _TooMany(Exception):
+    pass
+
+
+@dataclass(slots=True)
+class _LM:
+    """A lifted method compiled for joins."""
+
+    m: ast.Method
+    var_keys: list[str]
+    domains: list[tuple[int, ...]]
+    literals: list[_Literal]
+    head: tuple[CTerm, ...]
+    sub_terms: list[tuple[str, tuple[CTerm, ...]]]
+    preds: tuple[frozenset[int], ...] | None
+    compound: set[str]
+    pre: Callable[[tuple[int, ...]], GF]
+    cons: Callable[[tuple[int, ...]], bool] | None
+
+
+def _row(terms: tuple[CTerm, ...], b: tuple[int, ...]) -> tuple[int, ...]:
+    return tuple(b[t[1]] if t[0] == "v" else t[1] for t in terms)
+
+
+def _bottom_up(
+    g: _Grounder, lms: list[_LM], rels: dict[str, _Relation], limit: int
+) -> list[RawMethod]:
+    """Methods whose subtasks all have instances, to a fixpoint over the compound tasks; then
+    the initial network over the instances found.  Raises _TooMany beyond ``limit``."""
+    raw: list[RawMethod] = []
+    seen_bindings: list[set[tuple[int, ...]]] = [set() for _ in lms]
+    changed_tasks: set[str] | None = None
+    domain_lms = lms[:-1]
+    while True:
+        new_tasks: set[str] = set()
+        for li, lm in enumerate(domain_lms):
+            if changed_tasks is not None and not (lm.compound & changed_tasks):
+                continue
+            seen = seen_bindings[li]
+            pre_fn, cons_fn = lm.pre, lm.cons
+            tk = key(lm.m.task)
+            head_rel = rels[_TASK_REL + tk]
+            for b in g.join(lm.domains, lm.literals, rels):
+                if b in seen:
+                    continue
+                seen.add(b)
+                pre_gf = pre_fn(b)
+                if pre_gf is False or (cons_fn is not None and cons_fn(b)):
+                    continue
+                raw.append((li, b, pre_gf))
+                if len(raw) > limit:
+                    raise _TooMany
+                if head_rel.add(_row(lm.head, b)):
+                    new_tasks.add(tk)
+        if not new_tasks:
+            break
+        changed_tasks = new_tasks
+    top_li = len(lms) - 1
+    top = lms[top_li]
+    for b in g.join(top.domains, top.literals, rels):
+        if top.cons is None or not top.cons(b):
+            raw.append((top_li, b, True))
+    return raw
+
+
+def _top_down(
+    g: _Grounder, lms: list[_LM], rels: dict[str, _Relation], limit: int
+) -> list[RawMethod]:
+    """Methods reachable from the initial network: each needed task instance binds its methods'
+    head variables; the other variables are joined against the preconditions and the action
+    subtasks, and enumerated over their types where nothing constrains them.  Unrefinable
+    instances are removed later by the bottom-up pass of the pruning."""
+    raw: list[RawMethod] = []
+    by_task: dict[str, list[int]] = {}
+    for li, lm in enumerate(lms[:-1]):
+        by_task.setdefault(key(lm.m.task), []).append(li)
+    local = [[lit for lit in lm.literals if not lit.rel.startswith(_TASK_REL)] for lm in lms]
+    seen: set[tuple[str, tuple[int, ...]]] = set()
+    todo: list[tuple[str, tuple[int, ...]]] = []
+
+    def emit(li: int, b: tuple[int, ...], pre_gf: GF) -> None:
+        raw.append((li, b, pre_gf))
+        if len(raw) > limit:
+            raise GroundError(
+                f"grounding produced more than {limit} methods; the domain is too large to ground"
+            )
+        for k, terms in lms[li].sub_terms:
+            if k in g.tasks:
+                inst = (k, _row(terms, b))
+                if inst not in seen:
+                    seen.add(inst)
+                    todo.append(inst)
+
+    top_li = len(lms) - 1
+    top = lms[top_li]
+    for b in g.join(top.domains, local[top_li], rels):
+        if top.cons is None or not top.cons(b):
+            emit(top_li, b, True)
+    while todo:
+        k, args = todo.pop()
+        for li in by_task.get(k, ()):
+            lm = lms[li]
+            bound = [-1] * len(lm.domains)
+            ok = True
+            for t, v in zip(lm.head, args, strict=True):
+                if t[0] == "c":
+                    ok = ok and t[1] == v
+                elif bound[t[1]] < 0:
+                    bound[t[1]] = v
+                else:
+                    ok = ok and bound[t[1]] == v
+            if not ok:
+                continue
+            for b in g.join(lm.domains, local[li], rels, bound):
+                pre_gf = lm.pre(b)
+                if pre_gf is False or (lm.cons is not None and lm.cons(b)):
+                    continue
+                emit(li, b, pre_gf)
+    return raw
+
+
 def ground(
     domain: ast.Domain,
     problem: ast.Problem,
     *,
     deadline: float | None = None,
     max_methods: int = 2_000_000,
+    bottom_up_limit: int = 100_000,
 ) -> GroundModel:
     """Ground ``problem`` over ``domain`` with reachability pruning.
 
-    Raises :class:`GroundError` on input the planner cannot handle and :class:`GroundTimeout`
-    when ``deadline`` (a ``time.monotonic()`` value) passes.
+    Methods are grounded bottom-up (from the action instances upwards); when that produces more
+    than ``bottom_up_limit`` methods (a task with many parameters, only a few instances of which
+    the initial network needs), top-down instead (from the initial network's tasks downwards).
+    Raises :class:`GroundError` on input the planner cannot handle (or beyond ``max_methods``
+    methods) and :class:`GroundTimeout` when ``deadline`` (a ``time.monotonic()`` value) passes.
     """
     t0 = time.monotonic()
     if problem.htn is None:
@@ -992,19 +1123,6 @@ def ground(
         if k not in g.tasks and k not in g.actions:
             raise GroundError(f"subtask ({st.task} ...) names neither a task nor an action")
 
-    @dataclass(slots=True)
-    class _LM:
-        m: ast.Method
-        var_keys: list[str]
-        domains: list[tuple[int, ...]]
-        literals: list[_Literal]
-        head: tuple[CTerm, ...]
-        sub_terms: list[tuple[str, tuple[CTerm, ...]]]
-        preds: tuple[frozenset[int], ...] | None
-        compound: set[str]
-        pre: Callable[[tuple[int, ...]], GF]
-        cons: Callable[[tuple[int, ...]], bool] | None
-
     lms: list[_LM] = []
     all_methods = [*methods_src, top_method]
     total_order = True
@@ -1041,7 +1159,8 @@ def ground(
                 )
             terms = g.compile_terms(st.args, vindex, where)
             sub_terms.append((k, terms))
-            mlits.append(_Literal(k, terms))
+            # subtask relations live apart from predicates (a task may share a predicate's name)
+            mlits.append(_Literal((_TASK_REL if k in g.tasks else _ACTION_REL) + k, terms))
             if k in g.tasks:
                 compound.add(k)
         for patom in _positive_atoms(m.precondition):
@@ -1076,50 +1195,19 @@ def ground(
         )
 
     rels: dict[str, _Relation] = dict(facts)
-    rels.update(task_rel)
+    rels.update({_ACTION_REL + k: rel for k, rel in task_rel.items()})
     for k in g.tasks:
-        rels[key(k)] = _Relation()
+        rels[_TASK_REL + k] = _Relation()
     # ground tasks by (key, args) -> index into tasks; tasks[0] is the top
     tasks: list[GroundTask] = [GroundTask(TOP_NAME, ())]
     task_index: dict[tuple[str, tuple[int, ...]], int] = {(TOP_NAME, ()): 0}
-    raw_methods: list[tuple[int, tuple[int, ...], GF]] = []  # (lifted method, binding, pre)
-    seen_bindings: list[set[tuple[int, ...]]] = [set() for _ in lms]
-    changed_tasks: set[str] | None = None
-    domain_lms = lms[:-1]
-    while True:
-        new_tasks: set[str] = set()
-        for li, lm in enumerate(domain_lms):
-            if changed_tasks is not None and not (lm.compound & changed_tasks):
-                continue
-            seen = seen_bindings[li]
-            pre_fn, cons_fn = lm.pre, lm.cons
-            for b in list(g.join(lm.domains, lm.literals, rels)):
-                if b in seen:
-                    continue
-                seen.add(b)
-                pre_gf = pre_fn(b)
-                if pre_gf is False or (cons_fn is not None and cons_fn(b)):
-                    continue
-                raw_methods.append((li, b, pre_gf))
-                if len(raw_methods) > max_methods:
-                    raise GroundError(
-                        f"grounding produced more than {max_methods} methods; the domain is too "
-                        "large to ground"
-                    )
-                tk = key(lm.m.task)
-                hrow = tuple(b[t[1]] if t[0] == "v" else t[1] for t in lm.head)
-                if rels[tk].add(hrow):
-                    new_tasks.add(tk)
-        if not new_tasks:
-            break
-        changed_tasks = new_tasks
-    # the initial network (method of the top task)
     top_li = len(lms) - 1
-    top_lm = lms[top_li]
-    for b in g.join(top_lm.domains, top_lm.literals, rels):
-        if top_lm.cons is not None and top_lm.cons(b):
-            continue
-        raw_methods.append((top_li, b, True))
+    mode = "bottom-up"
+    try:
+        raw_methods = _bottom_up(g, lms, rels, min(max_methods, bottom_up_limit))
+    except _TooMany:
+        mode = "top-down"
+        raw_methods = _top_down(g, lms, rels, max_methods)
     t_methods = time.monotonic()
     g.clock.check()
 
@@ -1228,6 +1316,7 @@ def ground(
             "time_prune": t_end - t_methods,
             "lifted_action_bindings": sum(len(b) for b in bindings),
             "raw_methods": len(raw_methods),
+            "method_grounding": mode,
         }
     )
     return model

@@ -189,3 +189,30 @@ def test_conditional_and_quantified_effects() -> None:
     after = flip.apply(g.init)
     assert not after >> bit["(on b1)"] & 1 and after >> bit["(on b2)"] & 1
     assert after >> bit["(seen b1)"] & 1 and after >> bit["(seen b2)"] & 1
+
+
+def _method_set(g: GroundModel) -> set[tuple[str, str, tuple[str, ...]]]:
+    na = len(g.actions)
+    return {
+        (m.name, g.task_name(m.task), tuple(g.task_name(s) for s in m.subtasks)) for m in g.methods
+    } | {("task", g.tasks[i].name, g.tasks[i].args) for i in range(len(g.tasks))} | {
+        ("action", a.name, a.args) for a in g.actions[:na]
+    }
+
+
+@pytest.mark.parametrize(
+    ("domain", "problem"),
+    [("features", "features"), ("wrapper", "wrapper-solvable"), ("po", "po"), ("misc", "misc")],
+)
+def test_top_down_grounding_agrees_with_bottom_up(domain: str, problem: str) -> None:
+    """After pruning, both method-grounding directions give the same ground model."""
+    from pathlib import Path
+
+    fix = Path(__file__).parent / "fixtures" / "planner"
+    d = hddl.parse_domain(fix / f"{domain}-domain.hddl")
+    p = hddl.parse_problem(fix / f"{problem}.hddl")
+    up = ground(d, p)
+    down = ground(d, p, bottom_up_limit=0)
+    assert up.stats["method_grounding"] == "bottom-up"
+    assert down.stats["method_grounding"] == "top-down"
+    assert _method_set(up) == _method_set(down)
