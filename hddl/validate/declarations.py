@@ -18,7 +18,7 @@ __all__ = ["check_action", "check_method", "check_network", "check_task"]
 def check_action(ck: Checker, a: Action) -> None:
     ctx = f"action {a.name}"
     check_duplicate_params(ck, a.parameters, "parameter", ctx)
-    check_declared_types(ck, a.parameters, "parameter", ctx)
+    check_declared_types(ck, a.parameters, "parameter", ctx, f"action '{a.name}'")
     fr = Frame(ck.scope(a.parameters), ctx, ck.symbols.constants, f"action '{a.name}'")
     check_formula(ck, a.precondition, fr)
     check_formula(ck, a.effect, fr, effect=True)
@@ -28,7 +28,7 @@ def check_action(ck: Checker, a: Action) -> None:
 def check_task(ck: Checker, t: Task) -> None:
     ctx = f"task {t.name}"
     check_duplicate_params(ck, t.parameters, "parameter", ctx)
-    check_declared_types(ck, t.parameters, "parameter", ctx)
+    check_declared_types(ck, t.parameters, "parameter", ctx, f"task '{t.name}'")
     if t.precondition is not None or t.effect is not None:
         fr = Frame(ck.scope(t.parameters), ctx, ck.symbols.constants, f"task '{t.name}'")
         check_formula(ck, t.precondition, fr)
@@ -39,7 +39,7 @@ def check_method(ck: Checker, m: Method) -> None:
     ctx = f"method {m.name}"
     syms = ck.symbols
     check_duplicate_params(ck, m.parameters, "parameter", ctx)
-    check_declared_types(ck, m.parameters, "parameter", ctx)
+    check_declared_types(ck, m.parameters, "parameter", ctx, f"method '{m.name}'")
     fr = Frame(ck.scope(m.parameters), ctx, syms.constants, f"method '{m.name}'")
     _check_head(ck, m, fr)
     if m.precondition is not None:

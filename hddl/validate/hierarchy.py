@@ -26,7 +26,14 @@ Node = tuple[str, str]
 
 
 def decomposition_graph(domain: Domain) -> nx.DiGraph:
-    """The task decomposition graph of `domain` (undefined subtasks are left out)."""
+    """The task decomposition graph of `domain` (undefined subtasks are left out).
+
+    >>> import hddl
+    >>> d = hddl.parse_domain("(define (domain d) (:task t) (:action a)"
+    ...     " (:method m :parameters () :task (t) :ordered-subtasks (and (a))))")
+    >>> sorted(decomposition_graph(d).edges)
+    [(('method', 'm'), ('action', 'a')), (('task', 't'), ('method', 'm'))]
+    """
     g: nx.DiGraph = nx.DiGraph()
     tasks = {key(t.name) for t in domain.tasks}
     actions = {key(a.name) for a in domain.actions}

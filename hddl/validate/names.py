@@ -69,11 +69,11 @@ def check_declarations(ck: Checker) -> None:
     for p in d.predicates:
         ctx = f"predicate {p.name}"
         check_duplicate_params(ck, p.parameters, "parameter", ctx)
-        check_declared_types(ck, p.parameters, f"parameter of predicate '{p.name}',", ctx)
+        check_declared_types(ck, p.parameters, "parameter", ctx, f"predicate '{p.name}'")
     for f in d.functions:
         ctx = f"function {f.name}"
         check_duplicate_params(ck, f.parameters, "parameter", ctx)
-        check_declared_types(ck, f.parameters, f"parameter of function '{f.name}',", ctx)
+        check_declared_types(ck, f.parameters, "parameter", ctx, f"function '{f.name}'")
     actions = ck.symbols.actions
     for t in d.tasks:
         a = actions.get(key(t.name))

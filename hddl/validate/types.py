@@ -17,11 +17,11 @@ __all__ = ["check_argument", "check_declared_types"]
 
 
 def check_declared_types(
-    ck: Checker, params: tuple[Parameter, ...], what: str, context: str
+    ck: Checker, params: tuple[Parameter, ...], what: str, context: str, owner: str | None = None
 ) -> None:
     """H113 for every parameter (constant, object) whose type is not declared."""
     for p in params:
-        _check_typeref(ck, p.type, p.span, f"{what} '{p.name}'", context)
+        _check_typeref(ck, p.type, p.span, f"{what} '{p.name}'" + (f" of {owner}" if owner else ""), context)
 
 
 def _check_typeref(ck: Checker, t: TypeRef, span: Span | None, what: str, context: str) -> None:
