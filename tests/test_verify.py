@@ -405,3 +405,10 @@ def test_panda_top_task_stands_for_the_initial_network() -> None:
 def test_missing_plan_file() -> None:
     report = hddl.verify(DOMAIN, PROBLEM, str(FIXTURES / "no-such.plan"))
     assert [d.code for d in report.errors] == ["H900"] and "no such plan file" in report.errors[0].message
+
+
+def test_domain_and_problem_as_paths() -> None:
+    report = hddl.verify(FIXTURES / "parcels-domain.hddl", str(FIXTURES / "parcels-problem.hddl"), PLAN_TEXT)
+    assert report.ok, report.to_text()
+    broken = hddl.verify("(define (domain d) (:predicates (p)", PROBLEM, PLAN_TEXT)
+    assert not broken.ok and broken.errors[0].span is not None

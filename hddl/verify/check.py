@@ -979,10 +979,16 @@ def _list_ids(ids: tuple[int, ...]) -> str:
     return "[" + ", ".join(map(str, ids)) + "]" if ids else "(none)"
 
 
-def verify(domain: Domain, problem: Problem, plan: Plan | str | os.PathLike[str]) -> Report:
+def verify(
+    domain: Domain | str | os.PathLike[str],
+    problem: Problem | str | os.PathLike[str],
+    plan: Plan | str | os.PathLike[str],
+) -> Report:
     """Check a plan against a domain and problem, independently of the planner.
 
-    ``plan`` is a :class:`hddl.Plan`, a path to a plan file, or plan text in the IPC 2020 format.
+    ``plan`` is a :class:`hddl.Plan`, a path to a plan file, or plan text in the IPC 2020 format;
+    ``domain`` and ``problem`` are ASTs, paths or text (their syntax errors are returned as the
+    report, never raised).
     The report is ``ok`` when the primitive steps are executable from the initial state, reach the
     problem's ``:goal`` and -- when the plan has a decomposition section -- refine the initial task
     network (methods fit their tasks, each id refined exactly once, orderings and method
@@ -1000,6 +1006,17 @@ def verify(domain: Domain, problem: Problem, plan: Plan | str | os.PathLike[str]
     >>> [x.code for x in verify(d, pr, "==>\\n0 a\\n1 a\\n<==").errors]
     ['H905']
     """
+    if not isinstance(domain, Domain) or not isinstance(problem, Problem):
+        from ..diagnostics import ParseError
+        from ..parsing import parse_domain, parse_problem
+
+        try:
+            domain = domain if isinstance(domain, Domain) else parse_domain(domain)
+            problem = problem if isinstance(problem, Problem) else parse_problem(problem)
+        except ParseError as e:
+            return e.report
+        except OSError as e:
+            return Report([codes.make("H900", f"cannot read {e.filename}: {e.strerror}")])
     parsed, report = _load_plan(plan)
     if parsed is None:
         return report
