@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import hddl
 from conftest import require_corpora
@@ -306,3 +308,35 @@ def test_one_task_instance_for_several_goal_atoms() -> None:
     assert g.problem.htn is not None
     assert [repr(s) for s in g.problem.htn.network.subtasks] == ["(task0 (Put-On A B))"]
     assert g.report.codes() == []
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(["on", "ON", "clear", "on-table"]), st.sampled_from("abcdABCD"), st.sampled_from("abcdABCD")),
+        min_size=1,
+        max_size=6,
+    ),
+    st.booleans(),
+)
+def test_goal_problems_are_plain_hddl_for_any_goal(atoms: list[tuple[str, str, str]], with_tasks: bool) -> None:
+    """Any conjunction of Blocksworld atoms gives a goal problem that re-parses equal, names
+    spelled as declared, and an acyclic network."""
+    goal = " ".join(f"({p} {x} {y})" if p.lower() == "on" else f"({p} {x})" for p, x, y in atoms)
+    text = f"(define (problem r) (:domain towers4) (:objects A B C D - block) (:init (hand-empty)) (:goal (and {goal})))"
+    g = build_goal_problem(TOWERS, text, tasks=FIXTURES / "towers-tasks.pddl" if with_tasks else None)
+    _roundtrip(g.domain, g.problem)
+    assert g.problem.htn is not None
+    net = g.problem.htn.network
+    for s in net.subtasks:
+        assert s.task in {"Put-On", "achieve-goals"}
+        assert all(a.name in "ABCD" for a in s.args)
+    # the ordering is acyclic: repeatedly removing subtasks with no predecessor empties it
+    ids = {s.id for s in net.subtasks}
+    edges = {(o.before, o.after) for o in net.ordering}
+    assert all(a in ids and b in ids for a, b in edges)
+    while ids:
+        free = {i for i in ids if not any(b == i and a in ids for a, b in edges)}
+        assert free, f"cyclic ordering {edges}"
+        ids -= free
+    assert not hddl.validate(g.domain, g.problem).errors
