@@ -1070,39 +1070,52 @@ def ground(
 
     inst = _Instantiator(g, facts)
 
-    # ---- ground actions
+    # ---- ground actions: the relaxed-reachable bindings are the relations methods join
+    # against; an action is instantiated (exact precondition, effects) only when a method uses it
     actions: list[GroundAction] = []
     action_index: dict[tuple[str, tuple[int, ...]], int] = {}
     task_rel: dict[str, _Relation] = {}
+    lifted_by_key: dict[str, _LiftedAction] = {}
     for ai, la in enumerate(lifted):
+        k = key(la.action.name)
+        lifted_by_key[k] = la
+        rel = task_rel.setdefault(k, _Relation())
+        for b in sorted(bindings[ai]):
+            rel.add(b)
+
+    def instantiate(k: str, b: tuple[int, ...]) -> int:
+        """The index of ground action ``k(b)``; -1 when its precondition is statically false."""
+        idx = action_index.get((k, b))
+        if idx is not None:
+            return idx
+        g.clock.tick()
+        la = lifted_by_key[k]
         a = la.action
         where = f"action {a.name}"
-        rel = task_rel.setdefault(key(a.name), _Relation())
-        for b in sorted(bindings[ai]):
-            g.clock.tick()
-            env = dict(zip(la.var_keys, b, strict=True))
-            pre = _masks(inst.formula(a.precondition, env, where))
-            if pre is None:
-                continue
-            effs: list[tuple[GF, int, int]] = []
-            inst.effect(a.effect, env, where, True, effs)
-            add = delete = 0
-            conds: list[tuple[int, int, tuple[GF, ...], int, int]] = []
-            for c, ad, de in effs:
-                if c is True:
-                    add |= ad
-                    delete |= de
-                else:
-                    cm = _masks(c)
-                    if cm is not None:
-                        conds.append((*cm, ad, de))
-            action_index[(key(a.name), b)] = len(actions)
-            actions.append(
-                GroundAction(
-                    a.name, tuple(g.obj_names[i] for i in b), *pre, add, delete, tuple(conds)
-                )
-            )
-            rel.add(b)
+        env = dict(zip(la.var_keys, b, strict=True))
+        pre = _masks(inst.formula(a.precondition, env, where))
+        if pre is None:
+            action_index[(k, b)] = -1
+            return -1
+        effs: list[tuple[GF, int, int]] = []
+        inst.effect(a.effect, env, where, True, effs)
+        add = delete = 0
+        conds: list[tuple[int, int, tuple[GF, ...], int, int]] = []
+        for c, ad, de in effs:
+            if c is True:
+                add |= ad
+                delete |= de
+            else:
+                cm = _masks(c)
+                if cm is not None:
+                    conds.append((*cm, ad, de))
+        idx = len(actions)
+        action_index[(k, b)] = idx
+        actions.append(
+            GroundAction(a.name, tuple(g.obj_names[i] for i in b), *pre, add, delete, tuple(conds))
+        )
+        return idx
+
     t_actions = time.monotonic()
     g.clock.check()
 
@@ -1212,7 +1225,6 @@ def ground(
     g.clock.check()
 
     # ---- build ground methods with ids
-    n_act_base = len(actions)
     hidden_actions: list[GroundAction] = []
 
     def task_id(k: str, row: tuple[int, ...]) -> int:
@@ -1229,9 +1241,22 @@ def ground(
     prov: list[tuple[str, int, int, list[tuple[str, int]], tuple[frozenset[int], ...] | None, tuple[str, ...]]] = []
     for li, b, pre_gf in raw_methods:
         lm = lms[li]
-        subs: list[tuple[str, int]] = []
         pre = _masks(pre_gf)
         if pre is None:
+            continue
+        subs: list[tuple[str, int]] = []
+        applicable = True
+        for k, terms in lm.sub_terms:
+            row = tuple(b[t[1]] if t[0] == "v" else t[1] for t in terms)
+            if k in g.actions:
+                ai2 = instantiate(k, row)
+                if ai2 < 0:  # an action subtask that is statically inapplicable
+                    applicable = False
+                    break
+                subs.append(("a", ai2))
+            else:
+                subs.append(("t", task_id(k, row)))
+        if not applicable:
             continue
         has_pre = lm.m.precondition is not None and pre != (0, 0, ())
         if has_pre:
@@ -1246,16 +1271,7 @@ def ground(
                     True,
                 )
             )
-            subs.append(("h", len(hidden_actions) - 1))
-        for k, terms in lm.sub_terms:
-            row = tuple(b[t[1]] if t[0] == "v" else t[1] for t in terms)
-            if k in g.actions:
-                ai2 = action_index.get((k, row))
-                if ai2 is None:
-                    raise GroundError(f"internal: unknown ground action {k}{row}")
-                subs.append(("a", ai2))
-            else:
-                subs.append(("t", task_id(k, row)))
+            subs.insert(0, ("h", len(hidden_actions) - 1))
         if li == top_li:
             tid = 0
         else:
@@ -1269,6 +1285,7 @@ def ground(
             (lm.m.name, tid, len(prov), subs, preds, tuple(g.obj_names[i] for i in b))
         )
 
+    n_act_base = len(actions)
     all_actions = actions + hidden_actions
     na = len(all_actions)
 
