@@ -167,7 +167,7 @@ def validate(
         return _finish(diags, sources)
 
     syms = Symbols.of(dom, prob)
-    ck = Checker(dom, syms, prob, strict)
+    ck = Checker(dom, syms, prob, strict, sources=sources)
 
     def declarations() -> None:
         for a in dom.actions:

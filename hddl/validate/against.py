@@ -117,14 +117,14 @@ def _predicates(ck: Checker, mine: Symbols, theirs: Symbols, pddl: Domain) -> No
                 "H805",
                 f"predicate '{q.name}' is declared as ({q.name} {' '.join(map(repr, q.parameters))}) here, "
                 f"but as ({p.name} {' '.join(map(repr, p.parameters))}) in the PDDL domain",
-                q.span,
+                ck.name_span(q),
                 context="predicates",
                 related=related(p.span, "declared in the PDDL domain here"),
                 hint="keep the predicates of the PDDL domain unchanged",
             )
     for k, q in mine.predicates.items():
         if k not in theirs.predicates:
-            ck.emit("H807", f"predicate '{q.name}' is not in the PDDL domain", q.span, context="predicates")
+            ck.emit("H807", f"predicate '{q.name}' is not in the PDDL domain", ck.name_span(q), context="predicates")
 
 
 def _actions(ck: Checker, mine: Symbols, theirs: Symbols, pddl: Domain) -> None:
@@ -146,7 +146,7 @@ def _actions(ck: Checker, mine: Symbols, theirs: Symbols, pddl: Domain) -> None:
                 "H803",
                 f"action '{b.name}' has parameters {_params_text(b.parameters)} here, "
                 f"but {_params_text(a.parameters)} in the PDDL domain",
-                b.span,
+                ck.name_span(b),
                 context=ctx,
                 related=related(a.span, "declared in the PDDL domain here"),
                 hint="copy the action from the PDDL domain unchanged",
@@ -168,7 +168,7 @@ def _actions(ck: Checker, mine: Symbols, theirs: Symbols, pddl: Domain) -> None:
             ck.emit(
                 "H802",
                 f"action '{b.name}' is not in the PDDL domain; plans using it cannot be executed there",
-                b.span,
+                ck.name_span(b),
                 context=f"action {b.name}",
                 hint="use only the PDDL domain's actions as primitive subtasks; model new steps as compound tasks",
             )

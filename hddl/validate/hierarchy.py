@@ -74,7 +74,7 @@ def check_hierarchy(ck: Checker, domain: Domain, problem: Problem | None) -> Non
             ck.emit(
                 "H601",
                 f"action '{a.name}' is used by no method, so no plan can contain it",
-                a.span,
+                ck.name_span(a),
                 context=f"action {a.name}",
                 severity=Severity.ERROR if ck.strict else None,
                 hint=f"add a method whose subtasks include ({a.name}{''.join(' ' + p.name for p in a.parameters)}), or remove the action",
@@ -88,7 +88,7 @@ def check_hierarchy(ck: Checker, domain: Domain, problem: Problem | None) -> Non
             ck.emit(
                 "H602",
                 f"task '{t.name}' has no method, so it can never be decomposed",
-                t.span,
+                ck.name_span(t),
                 context=f"task {t.name}",
                 hint=f"add (:method m-{t.name} :parameters (...) :task ({t.name} ...) :ordered-subtasks (...))",
             )
@@ -110,7 +110,7 @@ def check_hierarchy(ck: Checker, domain: Domain, problem: Problem | None) -> Non
             "H603",
             f"task '{t.name}' can never be refined into primitive actions: every method needs a subtask "
             f"that cannot be ({', '.join(sorted(blockers))})",
-            t.span,
+            ck.name_span(t),
             context=f"task {t.name}",
             hint="give one method a decomposition that ends in actions (a base case)",
         )
@@ -132,7 +132,7 @@ def check_hierarchy(ck: Checker, domain: Domain, problem: Problem | None) -> Non
                 ck.emit(
                     "H604",
                     f"task '{t.name}' is not reachable from the root tasks ({', '.join(r.name for r in roots)})",
-                    t.span,
+                    ck.name_span(t),
                     context=f"task {t.name}",
                     hint="use it as a subtask of a method, mark it as a root (; ROOT TASK), or remove it",
                 )
@@ -147,7 +147,7 @@ def check_hierarchy(ck: Checker, domain: Domain, problem: Problem | None) -> Non
                 ck.emit(
                     "H605",
                     f"task '{t.name}' is not reachable from the initial task network of problem '{problem.name}'",
-                    t.span,
+                    ck.name_span(t),
                     context=f"task {t.name}",
                 )
 
@@ -165,7 +165,7 @@ def check_hierarchy(ck: Checker, domain: Domain, problem: Problem | None) -> Non
         ck.emit(
             "H607",
             ("task '" + names[0] + "' is recursive") if len(names) == 1 else f"tasks {', '.join(names)} are mutually recursive",
-            first.span,
+            ck.name_span(first),
             context=f"task {first.name}",
         )
 

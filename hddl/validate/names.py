@@ -50,7 +50,7 @@ def check_duplicates(
         ck.emit(
             code,
             f"{kind} '{it.name}' is declared twice{same}",
-            it.span,
+            ck.name_span(it),
             context=f"{context_of or kind} {it.name}",
             related=related(first.span, "first declared here"),
             hint=f"rename or remove one of the two {kind} declarations",
@@ -81,7 +81,7 @@ def check_declarations(ck: Checker) -> None:
             ck.emit(
                 "H112",
                 f"task '{t.name}' has the name of primitive action '{a.name}'",
-                t.span,
+                ck.name_span(t),
                 context=f"task {t.name}",
                 related=related(a.span, "action declared here"),
                 hint=f"rename the task, e.g. 't-{t.name}' (and the subtasks and method heads that mean it)",
