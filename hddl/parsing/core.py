@@ -25,7 +25,7 @@ from lark.exceptions import UnexpectedInput, UnexpectedToken
 
 from .. import ast as A
 from .. import codes
-from ..diagnostics import Diagnostic, Report, Severity
+from ..diagnostics import Diagnostic, Report
 from ..source import Source, Span
 from . import fast
 from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
@@ -858,6 +858,3 @@ def parse_source(
     report = Report(diagnostics, {source.path or "<string>": source})
     return Parsed(node, report, source)
 
-
-def has_errors(diagnostics: list[Diagnostic]) -> bool:
-    return any(d.severity is Severity.ERROR for d in diagnostics)
