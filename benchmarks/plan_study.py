@@ -9,7 +9,9 @@ For every domain in ``$HDDL_CORPORA/vision2htn/outputs-sample`` and every PDDL p
 family (Blocksworld or Overcooked; basic, intermediate and hard) the script builds a goal problem
 with :func:`hddl.goals.build_goal_problem` -- the ``achieve-goals`` wrapper (``--mode wrapper``,
 the default), the task mapping with the family's ``*_predefined_tasks.pddl`` (``--mode tasks``),
-or both (then task-mode runs whose goal problem falls back to the wrapper are not repeated) -- solves it with :func:`hddl.plan` within ``--timeout`` seconds and verifies every
+or both (then task-mode runs whose goal problem falls back to the wrapper are not repeated),
+with the mapped tasks totally ordered (``--order total``, the default of ``build_goal_problem``)
+or only by their dependencies (``--order partial``) -- solves it with :func:`hddl.plan` within ``--timeout`` seconds and verifies every
 returned plan with :func:`hddl.verify`.  It prints a Markdown table (status, seconds, plan
 length, verified) and a summary; the goal is that every problem is solved or proven unsolvable
 within the time limit.
@@ -48,7 +50,7 @@ def _family(domain_file: Path) -> str:
     return domain_file.name.split("_", 1)[0]
 
 
-def _jobs(corpus: Path, modes: list[str], only: str | None) -> list[dict[str, str]]:
+def _jobs(corpus: Path, modes: list[str], only: str | None, order: str = "total") -> list[dict[str, str]]:
     jobs: list[dict[str, str]] = []
     for domain_file in sorted((corpus / "outputs-sample").glob("*.hddl")):
         family = _family(domain_file)
@@ -62,6 +64,7 @@ def _jobs(corpus: Path, modes: list[str], only: str | None) -> list[dict[str, st
                         "tasks": str(corpus / "planning_files" / family / f"{family}_predefined_tasks.pddl"),
                         "level": level,
                         "mode": mode,
+                        "order": order,
                     }
                     if only is None or only in f"{domain_file.name} {level}/{problem_file.name} {mode}":
                         jobs.append(job)
@@ -87,7 +90,12 @@ def run_one(job: dict[str, str], timeout: float) -> dict[str, Any]:
             at = f"line {err.span.line}: " if err.span is not None else ""
             row.update(status="invalid domain", message=f"{err.code} {at}{err.message}")
             return row
-        built = build_goal_problem(domain, job["problem"], tasks=job["tasks"] if job["mode"] == "tasks" else None)
+        built = build_goal_problem(
+            domain,
+            job["problem"],
+            tasks=job["tasks"] if job["mode"] == "tasks" else None,
+            order=job.get("order", "total"),
+        )
     except GoalProblemError as e:
         first = e.report.errors[0] if e.report.errors else None
         where = f"line {first.span.line}: " if first is not None and first.span is not None else ""
@@ -119,7 +127,7 @@ def _maps_to_tasks(job: dict[str, str]) -> bool:
 
     try:
         domain = hddl.parse_domain(job["domain"])
-        built = build_goal_problem(domain, job["problem"], tasks=job["tasks"])
+        built = build_goal_problem(domain, job["problem"], tasks=job["tasks"], order=job.get("order", "total"))
     except (GoalProblemError, hddl.ParseError):
         return False
     return built.mode is GoalMode.TASKS
@@ -200,6 +208,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--mode", choices=("wrapper", "tasks", "both"), default="wrapper")
+    ap.add_argument("--order", choices=("total", "partial"), default="total",
+                    help="order of the mapped tasks in task mode (hddl.goals' order=...)")
     ap.add_argument("--only", help="run only the jobs whose 'DOMAIN LEVEL/PROBLEM MODE' contains this text")
     ap.add_argument("--out", type=Path, help="keep the rows in this JSON file (atomic rewrites)")
     ap.add_argument("--resume", action="store_true", help="skip the rows already in --out")
@@ -215,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no study corpus at {corpus} (set HDDL_CORPORA)", file=sys.stderr)
         return 2
     modes = ["wrapper", "tasks"] if args.mode == "both" else [args.mode]
-    jobs = _jobs(corpus, modes, args.only)
+    jobs = _jobs(corpus, modes, args.only, args.order)
     rows: list[dict[str, Any]] = []
     if args.resume and args.out is not None and args.out.is_file():
         rows = json.loads(args.out.read_text(encoding="utf-8"))
