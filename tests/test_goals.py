@@ -340,3 +340,17 @@ def test_goal_problems_are_plain_hddl_for_any_goal(atoms: list[tuple[str, str, s
         assert free, f"cyclic ordering {edges}"
         ids -= free
     assert not hddl.validate(g.domain, g.problem).errors
+
+
+@pytest.mark.corpus
+def test_study_partial_order_keeps_two_tower_problem_solvable() -> None:
+    """Blocksworld intermediate/2_5: the Gemini domain cannot build the first tower before
+    touching the second, so only the partially ordered network is solvable."""
+    domain = hddl.parse_domain(_study() / "outputs-sample" / "blocksworld_intermediate_gemini_withTask_noExample.hddl")
+    tasks = _study() / "planning_files" / "blocksworld" / "blocksworld_predefined_tasks.pddl"
+    problem = _study() / "planning_files" / "blocksworld" / "pddl_problems" / "intermediate" / "2_5.pddl"
+    partial = build_goal_problem(domain, problem, tasks=tasks, order="partial")
+    assert partial.problem.htn is not None and len(partial.problem.htn.network.ordering) == 5
+    assert _solve_and_verify(partial.domain, partial.problem) == 14
+    total = build_goal_problem(domain, problem, tasks=tasks)
+    assert hddl.plan(total.domain, total.problem, timeout=60).status is hddl.PlanStatus.UNSOLVABLE
