@@ -22,6 +22,7 @@ from typing import Any, cast
 
 from lark import Lark
 from lark.exceptions import UnexpectedInput, UnexpectedToken
+from lark.grammar import Rule
 
 from .. import ast as A
 from .. import codes
@@ -112,6 +113,13 @@ class _Seq:
         self.children = children
 
 
+class _IdentityRule(Rule):  # type: ignore[misc]
+    __slots__ = ()
+    __eq__ = object.__eq__
+    __ne__ = object.__ne__
+    __hash__ = object.__hash__
+
+
 def _append(c: list[Any]) -> Any:
     seq = c[0]
     seq.children.append(c[1])
@@ -138,7 +146,16 @@ def _tune(lark: Lark) -> None:
             origin = getattr(arg, "origin", None)
             if origin is not None and type(origin.name) is not str:
                 origin.name = str(origin.name)
-    callbacks = parser.callbacks
+    # rules compare by identity (the table and the callbacks hold the same objects): the
+    # driver's `assert arg != end_state` and `callbacks[rule]` then run in C, not through
+    # `Rule.__eq__`/`__hash__` in Python, on every reduction
+    for acts in parser.parse_table.states.values():
+        for _, (_action, arg) in acts.items():
+            if type(arg) is Rule:
+                arg.__class__ = _IdentityRule
+    for rule in parser.callbacks:
+        rule.__class__ = _IdentityRule
+    parser.callbacks = callbacks = dict(parser.callbacks.items())
     for rule, f in list(callbacks.items()):
         if type(rule.origin.name) is not str:
             rule.origin.name = str(rule.origin.name)

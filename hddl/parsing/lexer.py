@@ -18,7 +18,7 @@ from bisect import bisect_left
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from itertools import accumulate, repeat
-from operator import sub
+from operator import add, sub
 from typing import Any, cast
 
 from lark.lexer import Lexer, LexerState
@@ -157,24 +157,34 @@ class TokenLexer(Lexer):
     def lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Any]:
         block = cast(Block, lexer_state.text)
         toks = block.tokens
-        values = toks.values
-        starts = toks.starts
+        lo, hi = block.lo, block.hi
+        vals = toks.values[lo:hi]
+        starts = toks.starts[lo:hi]
+        get = self.type_cache.get
+        base_type = self.base_type
+        # Base types and tokens are built for the whole form at C speed (comprehension, map);
+        # runs of tokens whose type cannot depend on the parser state (parentheses, names,
+        # variables: most of them) are then handed to the parser with `yield from` a slice,
+        # and only keywords, numbers and symbols are looked at one by one.
+        types = [get(v) or base_type(v) for v in vals]
+        out = list(map(Tok, types, vals, starts, map(add, starts, map(len, vals))))
+        fixed = _FIXED
         states = parser_state.parse_conf.states
         stack = parser_state.state_stack
-        cache = self.type_cache
-        base_type = self.base_type
-        fixed = _FIXED
-        for k in range(block.lo, block.hi):
-            v = values[k]
-            t = cache.get(v) or base_type(v)
-            if t not in fixed:
-                accepts = states[stack[-1]]
-                if t not in accepts:
-                    block.index = k
-                    t = self.adapt(t, v, k, accepts, block)
-            s = starts[k]
-            yield Tok(t, v, s, s + len(v))
-        block.index = block.hi
+        pos = 0
+        for i in [i for i, t in enumerate(types) if t not in fixed]:
+            t = types[i]
+            if i > pos:
+                yield from out[pos:i]
+            accepts = states[stack[-1]]
+            if t not in accepts:
+                block.index = lo + i
+                out[i].type = self.adapt(t, vals[i], lo + i, accepts, block)
+            yield out[i]
+            pos = i + 1
+        if pos < len(out):
+            yield from out[pos:]
+        block.index = hi
         at = block.close_at
         for _ in range(block.close):
             yield Tok("RPAR", ")", at, at)
