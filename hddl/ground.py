@@ -1083,6 +1083,21 @@ def ground(
         for b in sorted(bindings[ai]):
             rel.add(b)
 
+    pre_fns: dict[str, Callable[[tuple[int, ...]], GF]] = {}
+    for k, la in lifted_by_key.items():
+        # positive static conjuncts were joined exactly: every binding satisfies them
+        rest = [
+            c
+            for c in ast.conjuncts(la.action.precondition)
+            if not (isinstance(c, ast.Atom) and key(c.predicate) not in g.fluent_preds)
+        ]
+        pre_fns[k] = inst.compile(
+            ast.And(tuple(rest)),
+            {vk: i for i, vk in enumerate(la.var_keys)},
+            len(la.var_keys),
+            f"action {la.action.name}",
+        )
+
     def instantiate(k: str, b: tuple[int, ...]) -> int:
         """The index of ground action ``k(b)``; -1 when its precondition is statically false."""
         idx = action_index.get((k, b))
@@ -1092,8 +1107,8 @@ def ground(
         la = lifted_by_key[k]
         a = la.action
         where = f"action {a.name}"
+        pre = _masks(pre_fns[k](b))
         env = dict(zip(la.var_keys, b, strict=True))
-        pre = _masks(inst.formula(a.precondition, env, where))
         if pre is None:
             action_index[(k, b)] = -1
             return -1
