@@ -51,6 +51,9 @@ from .source import Source, Span
 if TYPE_CHECKING:  # pragma: no cover
     from .export import to_dict as to_dict
     from .export import to_json as to_json
+    from .goals import GoalProblemError as GoalProblemError
+    from .goals import build_goal_problem as build_goal_problem
+    from .goals import goal_domain_and_problem as goal_domain_and_problem
     from .goals import goal_problem as goal_problem
     from .parsing import load as load
     from .roots import root_tasks as root_tasks
@@ -87,6 +90,9 @@ _LAZY: dict[str, str] = {
     "PlanStatus": "hddl.planner",
     "verify": "hddl.verify",
     "goal_problem": "hddl.goals",
+    "goal_domain_and_problem": "hddl.goals",
+    "build_goal_problem": "hddl.goals",
+    "GoalProblemError": "hddl.goals",
     "root_tasks": "hddl.roots",
     "to_json": "hddl.export",
     "to_dict": "hddl.export",

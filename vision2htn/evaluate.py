@@ -409,8 +409,9 @@ def _result(job: _Job, status: ProblemStatus, start: float, **kw: Any) -> Proble
                          key=job.key, **kw)
 
 
-def _build_goal_problem(job: _Job, domain: Any, problem: Any, tasks: Any) -> tuple[Any, Any]:
-    g = build_goal_problem(domain, problem, tasks=tasks, roots=job.roots)
+def _build_goal_problem(job: _Job, domain: Any, problem: Any, tasks: Any,
+                        order: str = "total") -> tuple[Any, Any]:
+    g = build_goal_problem(domain, problem, tasks=tasks, roots=job.roots, order=order)
     return g.domain, g.problem
 
 
@@ -437,11 +438,13 @@ def _sound_against_pddl(job: _Job, problem: Any) -> bool:
     return flaws is not None and not flaws
 
 
-def _run_planner(job: _Job, domain: Any, problem: Any) -> hddl.PlanResult:
+def _run_planner(job: _Job, domain: Any, problem: Any,
+                 timeout: float | None = None) -> hddl.PlanResult:
+    limit = job.timeout if timeout is None else timeout
     if job.planner == "panda":
         panda = importlib.import_module("hddl.backends.panda")
-        return panda.plan(domain, problem, timeout=job.timeout)  # type: ignore[no-any-return]
-    kwargs: dict[str, Any] = {"timeout": job.timeout}
+        return panda.plan(domain, problem, timeout=limit)  # type: ignore[no-any-return]
+    kwargs: dict[str, Any] = {"timeout": limit}
     if job.memory_mb is not None:
         kwargs["memory_mb"] = job.memory_mb
     return hddl.plan(domain, problem, **kwargs)
@@ -502,8 +505,21 @@ def _solve_inner(job: _Job, start: float) -> ProblemResult:
         return _result(job, ProblemStatus.INVALID_DOMAIN, start,
                        message="the domain is invalid; not planned")
     res = _run_planner(job, gdomain, gproblem)
-    stats = res.stats.to_dict()
     ptime = float(res.stats.time_total) or 0.0
+    if res.status is hddl.PlanStatus.UNSOLVABLE and tasks is not None:
+        # goal_problem orders the mapped goal tasks totally (fast, and how problems are usually
+        # written); an order can make a problem unsolvable that the goal's dependencies alone
+        # do not, so a proof under the total order is checked again without it
+        pdomain, pproblem = _build_goal_problem(job, domain, problem, tasks, order="partial")
+        remaining = job.timeout - (time.perf_counter() - start)
+        if pproblem != gproblem and remaining > 0.5:
+            again = _run_planner(job, pdomain, pproblem, timeout=remaining)
+            ptime += float(again.stats.time_total) or 0.0
+            res, gdomain, gproblem = again, pdomain, pproblem
+            res.message = (res.message + "; " if res.message else "") + (
+                "unsolvable with the goal tasks totally ordered; planned with only their "
+                "dependencies ordered")
+    stats = res.stats.to_dict()
     status_map = {
         hddl.PlanStatus.UNSOLVABLE: ProblemStatus.UNSOLVABLE,
         hddl.PlanStatus.TIMEOUT: ProblemStatus.TIMEOUT,

@@ -21,9 +21,13 @@
     :effect (and (in-pot ?p ?i ?n)))
 
   ; Cook ?a holds item ?i (fetched from a pile, a table, or handed over by another cook).
+  ; The item must be there to fetch: a pile dispenses it or it lies on a table (a soup still in
+  ; its pot is cooked and poured, not fetched).
   (:task fetch-item
     :parameters (?a - agent ?i - item)
-    :precondition (and (empty ?a))
+    :precondition (and (empty ?a)
+                       (or (exists (?p - pile) (dispenses ?p ?i))
+                           (exists (?t - table) (holding ?t ?i))))
     :effect (and (holding ?a ?i) (not (empty ?a))))
 
   ; Cook ?a stands at location ?l.

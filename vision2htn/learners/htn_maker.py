@@ -288,7 +288,7 @@ class HTNMakerOptions:
     """Bounds that keep the learned domain small."""
 
     #: the most subtasks a learned method may have
-    max_subtasks: int = 4
+    max_subtasks: int = 8
     #: the most steps a regression may look back over
     max_lookback: int = 40
     #: the most search nodes of one regression (it branches over actions and task instances)
@@ -309,11 +309,17 @@ def _task_effect_literals(task: Task, args: Sequence[str]) -> set[Literal] | Non
     return out
 
 
-def _task_pre_literals(task: Task, args: Sequence[str]) -> set[Literal] | None:
-    if task.precondition is None:
-        return set()
-    fake = Task(task.name, task.parameters, None, task.precondition)
-    return _task_effect_literals(fake, args)
+def _task_pre_literals(task: Task, args: Sequence[str]) -> set[Literal]:
+    """The literal conjuncts of a task's precondition.  Other conjuncts (``exists``, ``or``,
+    ...) restrict where the task may start — checked on the state — but are not regressed."""
+    b = {key(p.name): a for p, a in zip(task.parameters, args, strict=True)}
+    out: set[Literal] = set()
+    for c in hddl.ast.conjuncts(task.precondition):
+        if isinstance(c, Atom):
+            out.add((True, key(c.predicate), tuple(_Schemas.term(x, b) for x in c.args)))
+        elif isinstance(c, Not) and isinstance(c.arg, Atom):
+            out.add((False, key(c.arg.predicate), tuple(_Schemas.term(x, b) for x in c.arg.args)))
+    return out
 
 
 class _Session:
@@ -432,7 +438,8 @@ class _Session:
     ) -> list[_Candidate]:
         goal = _task_effect_literals(task, args)
         own_pre = _task_pre_literals(task, args)
-        if goal is None or own_pre is None:
+        binding = {key(p.name): a for p, a in zip(task.parameters, args, strict=True)}
+        if goal is None:
             return []
         out: list[_Candidate] = []
         seen: set[tuple[tuple[_Step, ...], frozenset[Literal]]] = set()
@@ -471,7 +478,7 @@ class _Session:
                 # effect gives methods that call tasks for nothing
                 own = {lit for lit in eff if set(lit[2]) & set(inst.args)} if inst.args else eff
                 if needed & own:
-                    ipre = _task_pre_literals(inst.task, inst.args) or set()
+                    ipre = _task_pre_literals(inst.task, inst.args)
                     opts.append((_Step(inst.task.name, inst.args, True, inst.start, inst.end), (needed - eff) | ipre))
             return opts, not relevant
 
@@ -483,6 +490,7 @@ class _Session:
                 steps
                 and _holds_literals(needed, states[p])
                 and _holds_literals(own_pre, states[p])
+                and sch.holds(task.precondition, binding, states[p])
                 and self._achieves_own(goal, args, states[p])
             ):
                 sig = (tuple(steps), frozenset(needed | own_pre))
