@@ -99,3 +99,28 @@ def test_bad_traces_are_reported(domain: Domain, tasks: hddl.TaskAnnotations) ->
         learn(domain, tasks, [_trace("swap", [("pickup", ("b",))])])
     with pytest.raises(LearnerError, match="does not declare"):
         learn(domain, tasks, [_trace("swap", [("fly", ("b",))])])
+
+
+@pytest.mark.slow
+def test_overcooked_learned_from_rendered_demonstrations(tmp_path: Path) -> None:
+    """Learned from the Overcooked demonstrations' traces (the renderer's trace.json), the domain
+    is valid and solves basic problems it was shown and ones where cooks must cooperate."""
+    from vision2htn.learners.htn_maker import trace_from_json
+    from vision2htn.render.demos import make_demos
+
+    example = Path(__file__).resolve().parent.parent / "examples" / "overcooked"
+    make_demos(example, out=tmp_path / "demos")
+    traces = [trace_from_json(p) for p in sorted((tmp_path / "demos").glob("*/*/trace.json"))]
+    assert len(traces) >= 8
+    domain = hddl.parse_domain(example / "domain.pddl")
+    tasks = hddl.parse_tasks(example / "tasks.pddl")
+    learned = learn(domain, tasks, traces)
+    assert hddl.validate(learned).ok
+    solved = {}
+    for name in ("onion-soup-one-agent", "tomato-soup-shared-kitchen", "mixed-soup-two-agents"):
+        problem = hddl.parse_problem(example / "problems" / "basic" / f"{name}.pddl")
+        result = hddl.plan(learned, hddl.goal_problem(learned, problem, tasks=tasks), timeout=60)
+        solved[name] = result.status
+        if result.plan is not None:
+            assert hddl.verify(learned, hddl.goal_problem(learned, problem, tasks=tasks), result.plan).ok
+    assert all(s is hddl.PlanStatus.SOLVED for s in solved.values()), solved

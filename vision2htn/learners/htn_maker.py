@@ -293,6 +293,9 @@ class HTNMakerOptions:
     max_lookback: int = 40
     #: the most search nodes of one regression (it branches over actions and task instances)
     max_nodes: int = 4000
+    #: let a task instance supply what its demonstrated segment made true besides its
+    #: annotated effect (see ``_Session._regress``)
+    side_effects: bool = True
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -479,7 +482,17 @@ class _Session:
                 own = {lit for lit in eff if set(lit[2]) & set(inst.args)} if inst.args else eff
                 if needed & own:
                     ipre = _task_pre_literals(inst.task, inst.args)
-                    opts.append((_Step(inst.task.name, inst.args, True, inst.start, inst.end), (needed - eff) | ipre))
+                    supplied_by = set(eff)
+                    if self.options.side_effects:
+                        # what the demonstrated segment made true on the way (a cook filling a
+                        # pot ends up at the pot): not promised by the task's annotation, so a
+                        # method relying on it may fail for other refinements -- the planner
+                        # then tries another method -- but without it no method could chain
+                        # such tasks
+                        before, after = states[inst.start], states[inst.end]
+                        supplied_by |= {(True, q, a) for q, a in after - before}
+                        supplied_by |= {(False, q, a) for q, a in before - after}
+                    opts.append((_Step(inst.task.name, inst.args, True, inst.start, inst.end), (needed - supplied_by) | ipre))
             return opts, not relevant
 
         def visit(p: int, needed: set[Literal], steps: list[_Step]) -> None:
