@@ -9,10 +9,9 @@ from pathlib import Path
 import pytest
 
 import hddl
+from conftest import EXAMPLES
 from vision2htn.cli import main
 from vision2htn.pipeline import PipelineError, run_example
-
-from conftest import EXAMPLES
 
 
 @pytest.mark.slow
@@ -39,7 +38,7 @@ def test_blocksworld_offline_pipeline_solves_every_problem_set(tmp_path: Path) -
 
 
 def test_not_an_example_folder_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(PipelineError, match="domain.pddl is missing"):
+    with pytest.raises(PipelineError, match=r"domain\.pddl is missing"):
         run_example(tmp_path, tmp_path / "out")
     assert main(["run", str(tmp_path), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
