@@ -127,10 +127,33 @@ class _TO:
 
     def __init__(self, model: GroundModel, h: list[float]) -> None:
         self.na = len(model.actions)
+        na = self.na
         self.actions = model.actions
         self.order = [
             [(mi, model.methods[mi].subtasks) for mi in ms] for ms in _method_order(model, h)
         ]
+        # per compound task, the precondition masks of its methods' leading actions, or None
+        # when some method does not start with a plain action (then the look-ahead says yes)
+        self.leads: list[list[tuple[int, int]] | None] = []
+        for ms in self.order:
+            leads: list[tuple[int, int]] | None = []
+            for _, subs in ms:
+                first = model.actions[subs[0]] if subs and subs[0] < na else None
+                if first is None or first.pre_extra:
+                    leads = None
+                    break
+                assert leads is not None
+                leads.append((first.pre_pos, first.pre_neg))
+            self.leads.append(leads)
+
+    def viable(self, state: int, task: int) -> bool:
+        """One-step look-ahead for the compound task at the head: in a total order it is
+        decomposed in this very state, so if every method starts with an action that is
+        inapplicable here, the network is a dead end."""
+        leads = self.leads[task - self.na]
+        if leads is None:
+            return True
+        return any(state & pos == pos and not state & neg for pos, neg in leads)
 
     def settle(
         self, state: int, net: tuple[int, ...], ops: list[Op]
@@ -161,7 +184,7 @@ class _TO:
         for mi, subs in self.order[net[0] - self.na]:
             ops: list[Op] = [("m", mi)]
             r = self.settle(state, subs + rest, ops)
-            if r is not None:
+            if r is not None and (not r[1] or self.viable(r[0], r[1][0])):
                 yield r[0], r[1], ops
 
     def key(self, net: tuple[int, ...]) -> object:
