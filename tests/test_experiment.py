@@ -26,7 +26,8 @@ from vision2htn.experiment import (
 FIXTURES = Path(__file__).parent / "fixtures" / "experiment"
 sys.path.insert(0, str(FIXTURES))
 
-from fake import fake_evaluator, fake_learner  # noqa: E402
+from fake_cells import fake_evaluator, fake_learner  # noqa: E402
+from killing import kill_mid_run  # noqa: E402
 
 CONFIG = """
 name = "fake"
@@ -149,26 +150,24 @@ def _results(run: Path) -> dict[str, bytes]:
 
 @pytest.mark.slow
 def test_survives_kill_9_at_any_point(config_file: Path, tmp_path: Path) -> None:
-    """Start the runner in a subprocess and SIGKILL it after random delays, again and again,
-    until a run completes: no finished cell is lost or run twice."""
+    """Start the runner in a subprocess and SIGKILL it at random instants mid-run, five times,
+    then let a run complete: no finished cell is lost or run twice."""
     run = tmp_path / "run"
     log = tmp_path / "learn.log"
-    env = {**os.environ, "FAKE_LOG": str(log), "FAKE_LEARN_DELAY": "0.15",
+    env = {**os.environ, "FAKE_LOG": str(log), "FAKE_LEARN_DELAY": "0.5",
            "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parent.parent),
                                           os.environ.get("PYTHONPATH", "")])}
     rng = random.Random(7)
     kills = 0
     finished_before: dict[str, bytes] = {}
-    for _ in range(30):
+    for attempt in range(6):
         proc = subprocess.Popen([sys.executable, str(FIXTURES / "run_fake.py"),
                                  str(config_file), str(run)], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        try:
-            proc.wait(timeout=rng.uniform(0.6, 1.6))
-        except subprocess.TimeoutExpired:
-            proc.send_signal(signal.SIGKILL)
-            proc.wait(timeout=10)
-            kills += 1
+        if attempt < 5:
+            kills += kill_mid_run(proc, run, rng, 16)
+        else:
+            proc.wait(timeout=300)
         assert proc.stderr is not None
         stderr = proc.stderr.read().decode()
         now = _results(run) if (run / "cells").is_dir() else {}
@@ -183,7 +182,7 @@ def test_survives_kill_9_at_any_point(config_file: Path, tmp_path: Path) -> None
         assert proc.returncode == -signal.SIGKILL, stderr
     else:
         pytest.fail("the experiment never completed")
-    assert kills >= 2, "the test should have killed the runner mid-run"
+    assert kills >= 3, "the test should have killed the runner mid-run"
     assert len(finished_before) == 16
     # a cell is learned again only if it was unfinished when killed: at most once per kill
     learned = [line.split()[0] for line in log.read_text().splitlines()]
@@ -196,3 +195,10 @@ def test_survives_kill_9_at_any_point(config_file: Path, tmp_path: Path) -> None
     done_events = [e["cell"] for e in events if e["event"] == "done"]
     assert len(done_events) == len(set(done_events))  # no cell finished twice
     assert not list(run.glob("cells/*/.result.json.*.tmp"))
+
+
+def test_unknown_learn_option_is_refused(config_file: Path, tmp_path: Path) -> None:
+    cfg = load_config(config_file)
+    cfg = cfg.model_copy(update={"learn": cfg.learn.model_validate({"temperatur": 0.2})})
+    with pytest.raises(ExperimentError, match=r"unknown option.*temperatur"):
+        run_experiment(cfg, tmp_path / "run", stream=io.StringIO())

@@ -74,12 +74,15 @@ def test_experiment_over_http_with_the_real_planner(tmp_path: Path,
 @pytest.mark.slow
 def test_cli_survives_kill_9_with_the_real_stack(tmp_path: Path) -> None:
     """``vision2htn experiment`` in a subprocess (learn over HTTP, the real planner), killed with
-    SIGKILL after random delays until it completes: no finished cell is lost, changed or
+    SIGKILL at random instants mid-run, then completed: no finished cell is lost, changed or
     finished twice, and replies already cached are not requested again."""
     import os
     import random
     import signal
     import subprocess
+
+    sys.path.insert(0, str(Path(__file__).parent / "fixtures" / "experiment"))
+    from killing import kill_mid_run
 
     problems = tmp_path / "problems" / "basic"
     problems.mkdir(parents=True)
@@ -111,18 +114,19 @@ jobs = 1
         rng = random.Random(3)
         kills = 0
         seen: dict[str, bytes] = {}
-        # three runs killed at random instants, then one allowed to finish
+        # three runs killed at random instants mid-run, then one allowed to finish
         for attempt in range(4):
             proc = subprocess.Popen([sys.executable, "-m", "vision2htn", "experiment", str(cfg),
                                      "-o", str(run), "-q"], env=env, stdout=subprocess.PIPE,
                                     stderr=subprocess.PIPE)
+            if attempt < 3:
+                kills += kill_mid_run(proc, run, rng, 6)
             try:
-                out, err = proc.communicate(timeout=rng.uniform(2.0, 6.0) if attempt < 3
-                                            else 600)
+                out, err = proc.communicate(timeout=300)
             except subprocess.TimeoutExpired:
-                proc.send_signal(signal.SIGKILL)
-                out, err = proc.communicate(timeout=10)
-                kills += 1
+                proc.kill()
+                out, err = proc.communicate()
+                pytest.fail(f"the run did not finish: {err.decode()[-3000:]}")
             now = {p.parent.name: p.read_bytes() for p in run.glob("cells/*/result.json")}
             assert all(now.get(k) == v for k, v in seen.items())
             seen = now

@@ -547,10 +547,26 @@ def _ping() -> int:
     return os.getpid()
 
 
+def _exit_with_parent(parent: int) -> None:
+    """Worker initializer: exit when the parent dies.  Workers of a parent killed with SIGKILL
+    would otherwise live on (each holds both ends of the task queue, so it never reads EOF),
+    keep planning, and keep the parent's stdout and stderr open."""
+    import threading
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            time.sleep(0.5)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
 def _start_pool(n: int, ctx: Any) -> ProcessPoolExecutor:
     """A pool whose workers are known to start (a worker that cannot start breaks the pool at
     once, and retrying would only repeat that)."""
-    executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+    executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_exit_with_parent,
+                                   initargs=(os.getpid(),))
     try:
         executor.submit(_ping).result(timeout=120)
     except Exception as exc:

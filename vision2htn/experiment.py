@@ -576,7 +576,21 @@ class ExperimentRunner:
         with _run_lock(self.run_dir):
             return self._run()
 
+    def _check_learn_options(self) -> None:
+        if self.learner is not learn_with_vision2htn:
+            return
+        import inspect
+
+        from .learn import learn
+
+        known = set(inspect.signature(learn).parameters)
+        unknown = sorted(set(self.config.learn.kwargs()) - known)
+        if unknown:
+            raise ExperimentError(f"[learn]: unknown option(s) {', '.join(unknown)} "
+                                  f"(vision2htn.learn takes {', '.join(sorted(known))})")
+
     def _run(self) -> RunSummary:
+        self._check_learn_options()
         self._check_manifest()
         _remove_stale_temporaries(self.run_dir)
         cells = self.config.cells()
