@@ -38,6 +38,7 @@ from typing import Any, Union
 
 from . import ast
 from .ast import key
+from .source import Span
 
 __all__ = [
     "GroundAction",
@@ -52,7 +53,19 @@ __all__ = [
 
 
 class GroundError(Exception):
-    """The input cannot be grounded (an undeclared name, an unsupported construct)."""
+    """The input cannot be grounded (an undeclared name, an unsupported construct).
+
+    ``span`` locates the offending construct when the AST carries one; ``str()`` then starts
+    with ``file:line:column``.
+    """
+
+    def __init__(self, message: str, span: Span | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.span = span
+
+    def __str__(self) -> str:
+        return f"{self.span}: {self.message}" if self.span is not None else self.message
 
 
 class GroundTimeout(Exception):
@@ -320,10 +333,12 @@ class _Grounder:
 
     def _object(self, t: ast.Term, where: str) -> int:
         if isinstance(t, ast.Var):
-            raise GroundError(f"variable {t.name} in {where}, where only objects are allowed")
+            raise GroundError(
+                f"variable {t.name} in {where}, where only objects are allowed", t.span
+            )
         idx = self.obj_index.get(key(t.name))
         if idx is None:
-            raise GroundError(f"undeclared object or constant {t.name!r} in {where}")
+            raise GroundError(f"undeclared object or constant {t.name!r} in {where}", t.span)
         return idx
 
     def domain_of(self, tref: ast.TypeRef) -> tuple[int, ...]:
@@ -343,7 +358,7 @@ class _Grounder:
             if isinstance(t, ast.Var):
                 i = var_index.get(key(t.name))
                 if i is None:
-                    raise GroundError(f"undeclared variable {t.name} in {where}")
+                    raise GroundError(f"undeclared variable {t.name} in {where}", t.span)
                 out.append(("v", i))
             else:
                 out.append(("c", self._object(t, where)))
@@ -626,7 +641,7 @@ class _Instantiator:
         if isinstance(t, ast.Var):
             v = env.get(key(t.name))
             if v is None:
-                raise GroundError(f"undeclared variable {t.name} in {where}")
+                raise GroundError(f"undeclared variable {t.name} in {where}", t.span)
             return v
         return self.g._object(t, where)
 
@@ -662,8 +677,8 @@ class _Instantiator:
             parts = [self.formula(f.body, e, where) for e in self._expand(f.parameters, env)]
             return _gf_or(parts) if isinstance(f, ast.Exists) else _gf_and(parts)
         if isinstance(f, ast.Comparison):
-            raise GroundError(f"numeric conditions are not supported (in {where})")
-        raise GroundError(f"unsupported condition {type(f).__name__} in {where}")
+            raise GroundError(f"numeric conditions are not supported (in {where})", f.span)
+        raise GroundError(f"unsupported condition {type(f).__name__} in {where}", f.span)
 
     def compile(
         self, f: ast.Formula | None, vindex: dict[str, int], width: int, where: str
@@ -727,8 +742,8 @@ class _Instantiator:
             combine = _gf_or if isinstance(f, ast.Exists) else _gf_and
             return lambda b: combine([body(b + c) for c in itertools.product(*doms)])
         if isinstance(f, ast.Comparison):
-            raise GroundError(f"numeric conditions are not supported (in {where})")
-        raise GroundError(f"unsupported condition {type(f).__name__} in {where}")
+            raise GroundError(f"numeric conditions are not supported (in {where})", f.span)
+        raise GroundError(f"unsupported condition {type(f).__name__} in {where}", f.span)
 
     def compile_constraints(
         self, m: ast.Method, vindex: dict[str, int], where: str
@@ -810,7 +825,7 @@ class _Instantiator:
         elif isinstance(e, ast.Increase):
             return  # action costs do not change the state
         else:
-            raise GroundError(f"unsupported effect {type(e).__name__} in {where}")
+            raise GroundError(f"unsupported effect {type(e).__name__} in {where}", e.span)
 
 
 # --------------------------------------------------------------------------------------------
@@ -844,7 +859,9 @@ def _network_preds(
         b, a = ids.get(key(o.before)), ids.get(key(o.after))
         if b is None or a is None:
             missing = o.before if b is None else o.after
-            raise GroundError(f"ordering names an unknown subtask id {missing!r} in {where}")
+            raise GroundError(
+                f"ordering names an unknown subtask id {missing!r} in {where}", o.span
+            )
         closure[a].add(b)
     changed = True
     while changed:
@@ -857,7 +874,7 @@ def _network_preds(
                 closure[i] |= extra
                 changed = True
     if any(i in closure[i] for i in range(n)):
-        raise GroundError(f"the ordering of {where} is cyclic")
+        raise GroundError(f"the ordering of {where} is cyclic", net.span)
     # a topological order, stable in source order
     order = sorted(range(n), key=lambda i: (len(closure[i]), i))
     if sorted(len(c) for c in closure) == list(range(n)):
@@ -1145,11 +1162,15 @@ def ground(
     methods_src: list[ast.Method] = list(domain.methods)
     for m in methods_src:
         if key(m.task) not in g.tasks:
-            raise GroundError(f"method {m.name} decomposes the undeclared task {m.task!r}")
+            raise GroundError(
+                f"method {m.name} decomposes the undeclared task {m.task!r}", m.task_span or m.span
+            )
     for st in (*problem.htn.network.subtasks, *(s for m in methods_src for s in m.subtasks)):
         k = key(st.task)
         if k not in g.tasks and k not in g.actions:
-            raise GroundError(f"subtask ({st.task} ...) names neither a task nor an action")
+            raise GroundError(
+                f"subtask ({st.task} ...) names neither a task nor an action", st.span
+            )
 
     lms: list[_LM] = []
     all_methods = [*methods_src, top_method]
@@ -1165,7 +1186,8 @@ def ground(
             if len(m.task_args) != len(t.parameters):
                 raise GroundError(
                     f"method {m.name}: task {t.name} takes {len(t.parameters)} arguments, "
-                    f"got {len(m.task_args)}"
+                    f"got {len(m.task_args)}",
+                    m.task_span or m.span,
                 )
             # a head variable must also admit the task parameter's type
             head = g.compile_terms(m.task_args, vindex, where)
@@ -1183,7 +1205,8 @@ def ground(
             if len(st.args) != len(decl.parameters):
                 raise GroundError(
                     f"{where}: subtask {st.task} takes {len(decl.parameters)} arguments, "
-                    f"got {len(st.args)}"
+                    f"got {len(st.args)}",
+                    st.span,
                 )
             terms = g.compile_terms(st.args, vindex, where)
             sub_terms.append((k, terms))

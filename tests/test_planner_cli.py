@@ -94,3 +94,11 @@ def test_ungroundable_input_exits_2(capsys: pytest.CaptureFixture[str], tmp_path
     prob.write_text("(define (problem q) (:domain goal) (:htn :subtasks (fly)) (:init))")
     code, _, err = run(capsys, str(FIX / "goal-domain.hddl"), str(prob))
     assert code == 2 and "fly" in err
+
+
+def test_grounding_error_is_located(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    prob = tmp_path / "p.hddl"
+    prob.write_text("(define (problem q) (:domain goal)\n  (:htn :subtasks (fly))\n  (:init))\n")
+    code, _, err = run(capsys, str(FIX / "goal-domain.hddl"), str(prob), "--format", "json")
+    assert code == 2
+    assert f"{prob}:2:" in err and "Traceback" not in err

@@ -102,6 +102,13 @@ def run(args: argparse.Namespace) -> int:
     result = plan(
         domain, problem, timeout=args.timeout, memory_mb=args.memory_mb, search=args.search
     )
+    if result.status is PlanStatus.ERROR:
+        # the grounder's message starts with file:line:column when it has a location
+        print(f"hddl plan: error: {result.message}", file=sys.stderr)
+        if args.format == "json":
+            doc = {"status": result.status.value, "message": result.message, "plan": None}
+            sys.stdout.write(json.dumps(doc, indent=2, sort_keys=True) + "\n")
+        return 2
     text = write_plan(result.plan) if result.plan is not None else ""
     if args.format == "json":
         doc = {
@@ -128,12 +135,7 @@ def run(args: argparse.Namespace) -> int:
             f"{s.nodes_expanded} nodes, {s.search})",
             file=sys.stderr,
         )
-    if result.status is PlanStatus.SOLVED:
-        return 0
-    if result.status is PlanStatus.ERROR:
-        print(f"hddl plan: {args.domain}, {args.problem}: {result.message}", file=sys.stderr)
-        return 2
-    return 1
+    return 0 if result.status is PlanStatus.SOLVED else 1
 
 
 def _write_atomic(path: Path, text: str) -> None:
