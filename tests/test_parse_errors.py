@@ -168,3 +168,12 @@ def test_load_never_raises(words: list[str], kind: str) -> None:
     else:
         with pytest.raises(hddl.ParseError):
             hddl.parse(text)
+
+
+def test_typo_in_a_network_keyword_is_recovered_not_a_crash() -> None:
+    # found by fuzzing the validator: a recovered keyword kept its misspelt text
+    text = "(define (domain d) (:task t :parameters ()) (:method m :parameters () :task (t) :ordered-subtasks: (and)))"
+    parsed = hddl.load(text)
+    assert parsed.node is not None
+    assert parsed.node.methods[0].network.ordered
+    assert any(d.span is not None and d.span.line == 1 for d in parsed.report)

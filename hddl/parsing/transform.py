@@ -330,7 +330,8 @@ class Builder(Transformer[Any, Any]):
             seen.add(kind)
             if kind == "subtasks":
                 key, subtasks = value
-                ordered = _NETWORK_KEYS[key]
+                # a keyword recovered from a typo (":ordered-subtasks:") keeps its spelling
+                ordered = _NETWORK_KEYS.get(key, key.lstrip(":").startswith("ordered"))
             elif kind == "ordering":
                 ordering = value
             elif kind == "causallinks":
