@@ -1361,7 +1361,7 @@ def ground(
         model.goal_possible = False
     else:
         model.goal_pos, model.goal_neg, model.goal_extra = goal
-    model = _prune(model)
+    model = _prune(model, g.clock)
     t_end = time.monotonic()
     model.stats.update(
         {
@@ -1397,7 +1397,7 @@ def _effect_atoms_with_forall(
         yield from _effect_atoms_with_forall(e.effect, positive, params)
 
 
-def _prune(model: GroundModel) -> GroundModel:
+def _prune(model: GroundModel, clock: _Deadline | None = None) -> GroundModel:
     """Iterate relaxed action reachability, bottom-up removal of unrefinable tasks and
     top-down reachability from the top task to a fixpoint, then renumber everything densely."""
     na = len(model.actions)
@@ -1457,6 +1457,8 @@ def _prune(model: GroundModel) -> GroundModel:
         return died
 
     while True:
+        if clock is not None:
+            clock.check()
         # relaxed reachability of the live actions from the initial state
         reached = model.init
         pending = [i for i in range(na) if alive[i] and adds[i]]
