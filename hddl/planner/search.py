@@ -16,9 +16,11 @@ Loop detection: every generated (state, network) pair is stored in a visited set
 networks are keyed by a canonical labelling (occurrences sorted by a structural hash, edges
 listed under that order), so the same network reached by different interleavings is found.
 
-Search: depth-first (successors in increasing heuristic order, ties in method order) with a bound
-on the network length, then greedy best-first search when DFS hit the bound or used its share of
-the time.  Exhausting the space without hitting any bound proves the problem unsolvable.
+Search (``auto``): iterative-deepening depth-first search (successors in increasing heuristic
+order, ties in method order; a network-length bound multiplied by 4 whenever it was hit)
+interleaved at equal CPU time with greedy best-first search on the state-aware heuristic.  The
+first that finds a plan or exhausts its space decides; exhausting the space without hitting a
+bound proves the problem unsolvable.
 """
 
 from __future__ import annotations
