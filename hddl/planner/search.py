@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
-import resource
+import sys
 import time
 from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -55,6 +55,17 @@ class Outcome:
     BOUNDED = "bounded"
 
 
+def _peak_rss_mb() -> float:
+    """Peak resident memory of the process in MiB (0 where the platform cannot tell)."""
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - Windows
+        return 0.0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    # KiB on Linux, bytes on macOS
+    return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0
+
+
 class _Stop(Exception):
     def __init__(self, outcome: str) -> None:
         self.outcome = outcome
@@ -76,7 +87,7 @@ class Limits:
                 raise _Stop(Outcome.TIMEOUT)
             if self.memory_mb is not None and self.expanded & 0xFFF == 0:
                 # ru_maxrss is KiB on Linux
-                rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+                rss = _peak_rss_mb()
                 if rss > self.memory_mb:
                     raise _Stop(Outcome.MEMOUT)
 
