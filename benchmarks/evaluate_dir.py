@@ -46,6 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--planner", choices=("embedded", "panda"), default="embedded")
     ap.add_argument("--tasks-for", choices=("withTask", "all", "none"), default="withTask")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--compare-panda", action="store_true",
+                    help="then evaluate again with PANDA on the same goal problems and list "
+                         "the problems where both are definitive (solved/unsolvable) but differ")
     args = ap.parse_args(argv)
 
     from vision2htn.evaluate import discover_domain_files, evaluate_dir
@@ -99,6 +102,27 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(f"{len(result.entries)} domains, {n} problems: "
           + ", ".join(f"{k} {v}" for k, v in sorted(total.items())))
+    if args.compare_panda:
+        from hddl.backends import panda
+
+        if not all(f() is not None for f in (panda.find_parser, panda.find_grounder,
+                                             panda.find_engine)):
+            print("PANDA is not installed: no comparison")
+        else:
+            other = evaluate_dir(outputs, problems, tasks=tasks, pddl_domains=pddl,
+                                 tasks_for=args.tasks_for, out=out / "panda", planner="panda",
+                                 timeout=args.timeout, jobs=args.jobs)
+            definitive = {"solved", "unsolvable"}
+            both = differ = 0
+            for a, b in zip(result.entries, other.entries, strict=True):
+                for ra, rb in zip(a.evaluation.results, b.evaluation.results, strict=True):
+                    if ra.status.value in definitive and rb.status.value in definitive:
+                        both += 1
+                        if ra.status is not rb.status:
+                            differ += 1
+                            print(f"DIFFER {Path(a.file).name} {ra.level}/{ra.name}: embedded "
+                                  f"{ra.status.value}, PANDA {rb.status.value}")
+            print(f"PANDA comparison: {both} problems definitive for both, {differ} differ")
     failed = total["error"] + total["plan-rejected"]
     ok = wall <= GOAL_SECONDS and not failed
     print(f"wall {wall:.1f} s with {args.jobs} planner processes, timeout {args.timeout:g} s "
