@@ -104,7 +104,7 @@ def test_bad_traces_are_reported(domain: Domain, tasks: hddl.TaskAnnotations) ->
 @pytest.mark.slow
 def test_overcooked_learned_from_rendered_demonstrations(tmp_path: Path) -> None:
     """Learned from the Overcooked demonstrations' traces (the renderer's trace.json), the domain
-    is valid and solves basic problems it was shown and ones where cooks must cooperate."""
+    is valid and solves every basic problem, each plan verified."""
     from vision2htn.learners.htn_maker import trace_from_json
     from vision2htn.render.demos import make_demos
 
@@ -117,7 +117,9 @@ def test_overcooked_learned_from_rendered_demonstrations(tmp_path: Path) -> None
     learned = learn(domain, tasks, traces)
     assert hddl.validate(learned).ok
     solved = {}
-    for name in ("onion-soup-one-agent", "tomato-soup-shared-kitchen", "mixed-soup-two-agents"):
+    basic = sorted(p.stem for p in (example / "problems" / "basic").glob("*.pddl"))
+    assert len(basic) == 4
+    for name in basic:
         problem = hddl.parse_problem(example / "problems" / "basic" / f"{name}.pddl")
         result = hddl.plan(learned, hddl.goal_problem(learned, problem, tasks=tasks), timeout=60)
         solved[name] = result.status

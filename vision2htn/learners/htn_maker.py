@@ -464,15 +464,17 @@ class _Session:
                     name, targs = trace.actions[p - 1]
                     st = _Step(sch.action(name).name, tuple(key(x) for x in targs), False, p - 1, p)
                     opts.append((st, (needed - supplied) | pre))
-            longest: dict[tuple[str, tuple[str, ...]], _Instance] = {}
+            tightest: dict[tuple[str, tuple[str, ...]], _Instance] = {}
             for inst in instances:
                 if inst.end != p or inst.start >= p:
                     continue
                 k = (key(inst.task.name), inst.args)
-                if k not in longest or inst.start < longest[k].start:
-                    longest[k] = inst
-            for k in sorted(longest):
-                inst = longest[k]
+                # the tightest demonstrated segment of each task instance: it carries the fewest
+                # side effects, so methods lean least on what the annotation does not promise
+                if k not in tightest or inst.start > tightest[k].start:
+                    tightest[k] = inst
+            for k in sorted(tightest):
+                inst = tightest[k]
                 if k == (key(task.name), args) and not steps:
                     continue  # a method whose only step is its own task is useless
                 eff = _task_effect_literals(inst.task, inst.args) or set()
@@ -513,7 +515,9 @@ class _Session:
             if len(steps) >= self.options.max_subtasks or p <= lowest:
                 return
             opts, skippable = options_at(p, needed, steps)
-            for st, new_needed in opts:
+            # task instances first, the tightest spans first: compact (and recursive) methods
+            # are found before the node budget goes to long primitive ones
+            for st, new_needed in sorted(opts, key=lambda o: (not o[0].is_task, o[0].start)):
                 visit(st.start, new_needed, [st, *steps])
             if skippable and steps:  # the last step must be relevant; earlier ones may be skipped
                 visit(p - 1, needed, steps)
