@@ -106,7 +106,7 @@ def test_marks() -> None:
 
 def test_mean_sd_sample_deviation() -> None:
     assert mean_sd([]) == (None, None)
-    assert mean_sd([4.0]) == (4.0, 0.0)
+    assert mean_sd([4.0]) == (4.0, None)
     m, sd = mean_sd([2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0])
     assert m == 5.0
     assert sd == pytest.approx(math.sqrt(32 / 7))
@@ -119,7 +119,7 @@ def test_describe_per_domain_and_level() -> None:
     r = rows[("bw", "withTask", "tasks")]
     assert (r.n, r.mean, r.sd) == (2, 3.0, pytest.approx(math.sqrt(2)))
     assert rows[("bw", "withTask", "methods")].mean == 6.0
-    assert rows[("bw", "noTask", "tasks")].sd == 0.0
+    assert rows[("bw", "noTask", "tasks")].sd is None  # one value: no sample sd
     # a level absent in a domain is listed with n = 0
     assert rows[("oc", "withTask", "tasks")].n == 0
     assert rows[("oc", "withTask", "tasks")].mean is None
@@ -134,8 +134,13 @@ def test_factor_levels_canonical_order() -> None:
 
 def test_pairs_for_many_levels() -> None:
     obs = [_obs(visual=v, success={"basic": 0.5}) for v in ("null", "basic", "hard")]
-    pairs = [(r.level_a, r.level_b) for r in mann_whitney(obs, "visual", ["success_basic"])]
-    assert pairs == [("null", "basic"), ("null", "hard"), ("basic", "hard")]
+    obs.append(_obs("oc", visual="intermediate", success={"basic": 0.5}))
+    obs.append(_obs("oc", visual="null", success={"basic": 0.5}))
+    pairs = [(r.domain, r.level_a, r.level_b)
+             for r in mann_whitney(obs, "visual", ["success_basic"])]
+    # only the levels each domain has
+    assert pairs == [("bw", "null", "basic"), ("bw", "null", "hard"), ("bw", "basic", "hard"),
+                     ("oc", "null", "intermediate")]
 
 
 def test_applicability_self_and_generality() -> None:

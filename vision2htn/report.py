@@ -77,7 +77,9 @@ def _fmt(v: float | None, digits: int = 2) -> str:
 def _pm(mean: float | None, sd: float | None, digits: int = 2) -> str:
     if mean is None:
         return "–"
-    return f"{mean:.{digits}f} ± {_fmt(sd, digits)}"
+    if sd is None:  # a single value has no sample sd
+        return f"{mean:.{digits}f}"
+    return f"{mean:.{digits}f} ± {sd:.{digits}f}"
 
 
 def _p(p: float | None) -> str:

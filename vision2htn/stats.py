@@ -154,17 +154,18 @@ def mark(p: float | None) -> str:
 
 
 def mean_sd(values: Sequence[float]) -> tuple[float | None, float | None]:
-    """Mean and sample standard deviation (ddof=1; ``0.0`` for one value, ``None`` for none).
+    """Mean and sample standard deviation (ddof=1; the sd is ``None`` for fewer than two values,
+    both are ``None`` for none).
 
-    >>> mean_sd([1.0, 2.0, 3.0])
-    (2.0, 1.0)
+    >>> mean_sd([1.0, 2.0, 3.0]), mean_sd([4.0])
+    ((2.0, 1.0), (4.0, None))
     """
     n = len(values)
     if n == 0:
         return None, None
     m = math.fsum(values) / n
     if n == 1:
-        return m, 0.0
+        return m, None
     var = math.fsum((x - m) ** 2 for x in values) / (n - 1)
     return m, math.sqrt(var)
 
@@ -226,10 +227,10 @@ def _mwu(a: Sequence[float], b: Sequence[float]) -> tuple[float | None, float | 
 def mann_whitney(observations: Sequence[Observation], factor: str,
                  metrics: Sequence[str] = METRICS) -> list[MannWhitneyRow]:
     """Two-sided Mann–Whitney U tests between every pair of levels of ``factor`` (in level
-    order), per domain and metric."""
+    order) that the domain has, per domain and metric."""
     rows: list[MannWhitneyRow] = []
-    levels = factor_levels(observations, factor)
     for domain in _domains(observations):
+        levels = factor_levels([o for o in observations if o.domain == domain], factor)
         for metric in metrics:
             for la, lb in combinations(levels, 2):
                 a = _values(observations, domain, factor, la, metric)
