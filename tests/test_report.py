@@ -19,7 +19,7 @@ from vision2htn.report import ReportError, write_report
 FIXTURES = Path(__file__).parent / "fixtures" / "experiment"
 sys.path.insert(0, str(FIXTURES))
 
-from fake import fake_evaluator, fake_learner  # noqa: E402
+from fake_cells import fake_evaluator, fake_learner  # noqa: E402
 
 
 @pytest.fixture
