@@ -55,9 +55,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .goals import build_goal_problem as build_goal_problem
     from .goals import goal_domain_and_problem as goal_domain_and_problem
     from .goals import goal_problem as goal_problem
+    from .parsing.extract import extract as extract
     from .parsing import load as load
-    from .roots import root_tasks as root_tasks
-    from .parsing import extract as extract
     from .parsing import parse as parse
     from .parsing import parse_domain as parse_domain
     from .parsing import parse_plan as parse_plan
@@ -66,6 +65,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .planner import PlanResult as PlanResult
     from .planner import PlanStatus as PlanStatus
     from .planner import plan as plan
+    from .roots import root_tasks as root_tasks
     from .validate import validate as validate
     from .verify import verify as verify
     from .writer import dump as dump

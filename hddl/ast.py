@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Any
 
 from .source import Span
 
@@ -54,9 +54,9 @@ __all__ = [
     "Metric",
     "Node",
     "Not",
+    "Number",
     "NumericAssign",
     "NumericExpr",
-    "Number",
     "Or",
     "Ordering",
     "Parameter",
@@ -122,7 +122,7 @@ class Const:
         return self.name
 
 
-Term = Union[Var, Const]
+Term = Var | Const
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,7 +137,7 @@ class Either:
 
 
 #: a type in a typed list: a name, ``(either ...)``, or ``None`` when untyped (means ``object``)
-TypeRef = Union[str, Either, None]
+TypeRef = str | Either | None
 
 
 def type_names(t: TypeRef) -> tuple[str, ...]:
@@ -200,7 +200,7 @@ class BinaryOp:
     span: Span | None = _span()
 
 
-NumericExpr = Union[Number, FunctionTerm, BinaryOp]
+NumericExpr = Number | FunctionTerm | BinaryOp
 
 
 # --------------------------------------------------------------------------------------------
@@ -309,7 +309,7 @@ class Increase:
 
 #: preconditions, goals, constraints and effects share one union; effects use the subset
 #: Atom, Not(Atom), And, Forall, When, Increase.
-Formula = Union[Atom, Equals, Comparison, Not, And, Or, Imply, Exists, Forall, When, Increase]
+Formula = Atom | Equals | Comparison | Not | And | Or | Imply | Exists | Forall | When | Increase
 Effect = Formula
 
 
@@ -671,4 +671,4 @@ class Plan:
         return len(self.steps)
 
 
-Node = Union[Domain, Problem, TaskAnnotations, Plan]
+Node = Domain | Problem | TaskAnnotations | Plan

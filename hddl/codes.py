@@ -36,7 +36,7 @@ class CodeInfo:
     description: str
 
 
-E, W, I = Severity.ERROR, Severity.WARNING, Severity.INFO
+E, W, INFO = Severity.ERROR, Severity.WARNING, Severity.INFO
 
 _TABLE: list[tuple[str, Severity, str, str]] = [
     # --- H0xx syntax (owner: parsing) -------------------------------------------------------
@@ -59,7 +59,7 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H030", E, "no HDDL found", "A model reply holds no '(define ...)' block and no '(:task'/'(:method'/'(:predicates'/'(:types'/'(:action' block."),
     # --- H1xx names (owner: validate) -------------------------------------------------------
     ("H101", W, "duplicate type", "A type is declared twice with the same parent; the second declaration is redundant."),
-    ("H102", I, "type with several parents", "A type is declared more than once with different parents (PDDL multiple inheritance); it is a subtype of all of them."),
+    ("H102", INFO, "type with several parents", "A type is declared more than once with different parents (PDDL multiple inheritance); it is a subtype of all of them."),
     ("H103", E, "duplicate predicate", "Two predicates share a name (names are case-insensitive)."),
     ("H104", E, "duplicate task", "Two compound tasks share a name."),
     ("H105", E, "duplicate action", "Two primitive actions share a name."),
@@ -88,7 +88,7 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     # --- H3xx variables (owner: validate) ---------------------------------------------------
     ("H301", E, "undeclared variable", "A variable is used that is neither a parameter of the enclosing action, method or task nor bound by an enclosing quantifier."),
     ("H302", E, "method head variable not a parameter", "A variable in a method's `:task` head is not one of the method's parameters."),
-    ("H303", I, "unused parameter", "A parameter of an action or method is not used anywhere in it."),
+    ("H303", INFO, "unused parameter", "A parameter of an action or method is not used anywhere in it."),
     ("H304", E, "variable in the problem", "A variable appears where only objects are allowed (`:init`, or `:htn` without `:parameters`)."),
     # --- H4xx orderings (owner: validate) ---------------------------------------------------
     ("H401", E, "ordering on an unknown subtask id", "An `:ordering` constraint names an id that no subtask of the network has."),
@@ -102,14 +102,14 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H602", E, "task without methods", "A compound task has no method, so it can never be decomposed."),
     ("H603", E, "task without primitive refinement", "Every method of the task needs a subtask that can never be refined into primitive actions (computed as a fixpoint over the task decomposition graph)."),
     ("H604", W, "task unreachable from the root tasks", "No decomposition of a root task reaches this compound task."),
-    ("H605", I, "task unreachable from the initial task network", "No decomposition of the problem's `:htn` reaches this compound task."),
-    ("H606", I, "root tasks", "The tasks the hierarchy starts from (marked by name or a `; ROOT TASK` comment, else tasks that are subtasks of no method)."),
-    ("H607", I, "recursion", "A group of tasks decomposes (indirectly) into itself; the planner needs a base case to stop."),
+    ("H605", INFO, "task unreachable from the initial task network", "No decomposition of the problem's `:htn` reaches this compound task."),
+    ("H606", INFO, "root tasks", "The tasks the hierarchy starts from (marked by name or a `; ROOT TASK` comment, else tasks that are subtasks of no method)."),
+    ("H607", INFO, "recursion", "A group of tasks decomposes (indirectly) into itself; the planner needs a base case to stop."),
     # --- H7xx problems (owner: validate, goals) ---------------------------------------------
     ("H701", W, "problem for another domain", "The problem's `(:domain ...)` differs from the domain's name."),
     ("H702", W, "nothing to do", "The problem has neither an initial task network (`:htn`) nor a `:goal`."),
     ("H703", E, "plan without a problem", "A plan can only be verified against a problem."),
-    ("H704", I, "plan not verified", "The plan was not verified because the domain or problem has errors."),
+    ("H704", INFO, "plan not verified", "The plan was not verified because the domain or problem has errors."),
     # --- H8xx against a PDDL domain (owner: validate) ---------------------------------------
     ("H801", W, "action dropped", "A primitive action of the given PDDL domain is missing from the HDDL domain."),
     ("H802", E, "action added", "The HDDL domain has a primitive action that the given PDDL domain does not; plans using it are not executable in the original domain."),
@@ -117,10 +117,10 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H804", E, "action changed", "A primitive action's precondition or effect differs from the given PDDL domain."),
     ("H805", E, "predicate redefined", "A predicate has other parameters (number or types) than in the given PDDL domain."),
     ("H806", W, "predicate dropped", "A predicate of the given PDDL domain is missing."),
-    ("H807", I, "predicate added", "The HDDL domain declares a predicate the PDDL domain does not have."),
+    ("H807", INFO, "predicate added", "The HDDL domain declares a predicate the PDDL domain does not have."),
     ("H808", W, "type redefined", "A type has other parents than in the given PDDL domain."),
     ("H809", W, "type dropped", "A type of the given PDDL domain is missing."),
-    ("H810", I, "type added", "The HDDL domain declares a type the PDDL domain does not have."),
+    ("H810", INFO, "type added", "The HDDL domain declares a type the PDDL domain does not have."),
     # --- H9xx plans and external tools (owner: verify, backends) ----------------------------
     # H900-H939: plan verification (owner: verify)
     ("H900", E, "plan unreadable", "The plan is not in the IPC 2020 plan format (`==>`, primitive lines `id name args`, `root ids`, decomposition lines `id task args -> method ids`, `<==`)."),
@@ -130,7 +130,7 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H904", E, "plan argument of the wrong type", "A plan step's argument is not of the type of the action parameter it binds."),
     ("H905", E, "action not executable", "A plan step's precondition does not hold in the state reached by the steps before it; the message lists the false parts."),
     ("H906", E, "goal not reached", "The state after the last plan step does not satisfy the problem's `:goal`; the message lists the false parts."),
-    ("H907", I, "hierarchy not checked", "The plan has no decomposition section, so only executability and the goal were checked, not that it refines the initial task network."),
+    ("H907", INFO, "hierarchy not checked", "The plan has no decomposition section, so only executability and the goal were checked, not that it refines the initial task network."),
     ("H908", E, "duplicate plan id", "Two lines of the plan define the same id."),
     ("H909", E, "unknown plan id", "A `root` line or a decomposition line refers to an id that no line of the plan defines."),
     ("H910", E, "unknown method in plan", "A decomposition line names no method of the domain."),
@@ -147,7 +147,7 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H921", E, "method precondition violated", "A method's precondition holds in no state where the method can be applied: after everything ordered before the task and before its first primitive step (PANDA semantics)."),
     ("H922", E, "decomposition without root", "The plan has decomposition lines but no `root` line, so the refinement cannot be checked."),
     ("H924", E, "method constraint violated", "The objects bound to a method's (or the initial network's) variables contradict its `:constraints` (`(= ...)`, `(not (= ...))`, `(sortof ?x - T)`)."),
-    ("H923", I, "rest of plan not simulated", "Simulation stopped at the first step that could not be executed; later steps, the goal and the method preconditions that depend on later states were not checked."),
+    ("H923", INFO, "rest of plan not simulated", "Simulation stopped at the first step that could not be executed; later steps, the goal and the method preconditions that depend on later states were not checked."),
     # H940-H949: goal problems (owner: goals)
     ("H940", E, "undeclared object in PDDL problem", "The PDDL problem's `:init` or `:goal` uses an object that is neither declared in `:objects` nor a constant of the domain."),
     ("H941", E, "malformed goal", "The PDDL problem's `:goal` is missing or is not a formula over the domain's predicates (e.g. misplaced parentheses)."),
@@ -162,7 +162,7 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H955", E, "hddl_analyzer error", "HDDL-Parser's `hddl_analyzer verify` reported an error (it stops at the first one)."),
     ("H956", W, "hddl_analyzer warning", "HDDL-Parser's `hddl_analyzer verify` reported a warning."),
     ("H960", W, "external tool failed", "An external tool crashed, timed out or printed nothing usable; its findings are missing."),
-    ("H961", I, "external tool not found", "An external tool was not found on PATH or in its environment variable, so it was skipped."),
+    ("H961", INFO, "external tool not found", "An external tool was not found on PATH or in its environment variable, so it was skipped."),
     ("H999", E, "internal error", "A check of the toolkit itself failed on this input; please report it with the input attached."),
 ]
 
