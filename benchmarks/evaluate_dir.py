@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
                          "the problems where both are definitive (solved/unsolvable) but differ")
     args = ap.parse_args(argv)
 
-    from vision2htn.evaluate import discover_domain_files, evaluate_dir
+    from vision2htn.evaluation import discover_domain_files, evaluate_dir
 
     corpus = _corpus()
     outputs = corpus / "outputs-sample"

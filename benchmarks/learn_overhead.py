@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from fake_llm_server import FakeLLMServer, text  # noqa: E402
 
-from vision2htn.learn import LearnStatus, learn  # noqa: E402
+from vision2htn.learning import LearnStatus, learn  # noqa: E402
 from vision2htn.render import render_plan  # noqa: E402
 from vision2htn.transport import Transport  # noqa: E402
 

@@ -55,19 +55,19 @@ if TYPE_CHECKING:  # pragma: no cover
     from .goals import build_goal_problem as build_goal_problem
     from .goals import goal_domain_and_problem as goal_domain_and_problem
     from .goals import goal_problem as goal_problem
-    from .parsing.extract import extract as extract
     from .parsing import load as load
     from .parsing import parse as parse
     from .parsing import parse_domain as parse_domain
     from .parsing import parse_plan as parse_plan
     from .parsing import parse_problem as parse_problem
     from .parsing import parse_tasks as parse_tasks
+    from .parsing.extract import extract as extract
     from .planner import PlanResult as PlanResult
     from .planner import PlanStatus as PlanStatus
     from .planner import plan as plan
     from .roots import root_tasks as root_tasks
-    from .validate import validate as validate
-    from .verify import verify as verify
+    from .validation import validate as validate
+    from .verification import verify as verify
     from .writer import dump as dump
     from .writer import dumps as dumps
     from .writer import write_plan as write_plan
@@ -84,11 +84,11 @@ _LAZY: dict[str, str] = {
     "dumps": "hddl.writer",
     "dump": "hddl.writer",
     "write_plan": "hddl.writer",
-    "validate": "hddl.validate",
+    "validate": "hddl.validation",
     "plan": "hddl.planner",
     "PlanResult": "hddl.planner",
     "PlanStatus": "hddl.planner",
-    "verify": "hddl.verify",
+    "verify": "hddl.verification",
     "goal_problem": "hddl.goals",
     "goal_domain_and_problem": "hddl.goals",
     "build_goal_problem": "hddl.goals",

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 # subcommand -> (module, one-line help); the module provides add_arguments(parser) and run(args)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "check": ("hddl.validate.command", "validate a domain (and problem, plan) and report every mistake"),
+    "check": ("hddl.validation.command", "validate a domain (and problem, plan) and report every mistake"),
     "fmt": ("hddl.parsing.command_fmt", "write files in canonical HDDL"),
     "parse": ("hddl.parsing.command_parse", "parse a file and print its AST as JSON"),
     "plan": ("hddl.planner.command", "solve a problem with the embedded HTN planner"),

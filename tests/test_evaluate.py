@@ -11,7 +11,7 @@ import pytest
 
 import hddl
 import vision2htn
-from vision2htn.evaluate import (
+from vision2htn.evaluation import (
     Evaluation,
     EvaluationError,
     ProblemResult,

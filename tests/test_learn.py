@@ -17,7 +17,7 @@ import pytest
 from fake_llm_server import FakeLLMServer, error, text
 
 import hddl
-from vision2htn.learn import LearnError, LearnResult, LearnStatus, learn, merge
+from vision2htn.learning import LearnError, LearnResult, LearnStatus, learn, merge
 from vision2htn.transport import Transport
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -115,7 +115,7 @@ def test_rerun_sends_no_request(server: FakeLLMServer, tmp_path: Path, demo: Pat
 KILL_SCRIPT = textwrap.dedent(
     """
     import sys
-    from vision2htn.learn import learn
+    from vision2htn.learning import learn
     from vision2htn.transport import Transport
     url, cache, demo, domain, out = sys.argv[1:]
     t = Transport(cache=cache, env={"OPENAI_API_KEY": "sk-kill"}, base_urls={"openai": url})
@@ -343,10 +343,14 @@ def test_flawed_tasks_file_is_reported_not_fatal(server: FakeLLMServer, tmp_path
     assert "make-on-table" in server.requests[0].text
 
 
-def test_importing_learn_keeps_hddl_validate_callable() -> None:
-    """``hddl.validate`` is a function and a subpackage: importing the learning loop must not
-    leave the module object in ``hddl.validate`` for everyone else in the process."""
-    code = "import vision2htn.learn, hddl, sys; sys.exit(0 if callable(hddl.validate) else 1)"
+def test_importing_submodules_keeps_the_api_functions() -> None:
+    """Importing the stages' modules must not hide the API functions of the same names."""
+    code = (
+        "import vision2htn.learning, vision2htn.evaluation, hddl.validation.command, "
+        "hddl.verification, hddl, vision2htn, sys; "
+        "sys.exit(0 if all(callable(f) for f in (hddl.validate, hddl.verify, vision2htn.learn, "
+        "vision2htn.evaluate)) else 1)"
+    )
     assert subprocess.run([sys.executable, "-c", code], timeout=60).returncode == 0
 
 

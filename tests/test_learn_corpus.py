@@ -11,7 +11,7 @@ from fake_llm_server import FakeLLMServer, text
 
 import hddl
 from conftest import corpora_root, require_corpora
-from vision2htn.learn import LearnStatus, learn
+from vision2htn.learning import LearnStatus, learn
 from vision2htn.transport import Transport
 
 _root = corpora_root()

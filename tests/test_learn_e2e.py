@@ -10,7 +10,7 @@ import pytest
 from fake_llm_server import FakeLLMServer, text
 
 import hddl
-from vision2htn.learn import LearnStatus, learn
+from vision2htn.learning import LearnStatus, learn
 from vision2htn.transport import Transport
 
 ROOT = Path(__file__).resolve().parent.parent

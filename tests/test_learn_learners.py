@@ -10,8 +10,8 @@ import pytest
 
 import hddl
 from vision2htn import learners
-from vision2htn.learn import LearnError, LearnStatus, learn
 from vision2htn.learners import Learner, LearnerNotAvailable, get_learner, is_learner_spec
+from vision2htn.learning import LearnError, LearnStatus, learn
 
 ROOT = Path(__file__).resolve().parent.parent
 BW = ROOT / "examples" / "blocksworld"

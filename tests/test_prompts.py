@@ -92,7 +92,7 @@ def test_prompt_digest_depends_on_frames() -> None:
 
 def test_shipped_example_is_valid_hddl() -> None:
     ex = load_example("search-and-rescue")
-    from vision2htn.learn import validate_domain
+    from vision2htn.learning import validate_domain
 
     report = validate_domain(ex.hddl, against=hddl.parse_domain(ex.pddl))
     assert report.ok, report.to_text()
@@ -128,6 +128,6 @@ def test_cli_prompts_render_induction(capsys: pytest.CaptureFixture[str]) -> Non
 
 
 def test_default_example_alias() -> None:
-    from vision2htn.learn import DEFAULT_EXAMPLE
+    from vision2htn.learning import DEFAULT_EXAMPLE
 
     assert load_example("default") == load_example(DEFAULT_EXAMPLE)

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import hddl
-from hddl.validate import decomposition_graph
+from hddl.validation import decomposition_graph
 
 FIXTURES = Path(__file__).parent / "fixtures" / "validate"
 
@@ -85,7 +85,7 @@ def test_mutated_domains_never_raise(pos: int, junk: str) -> None:
 
 
 def test_internal_failure_becomes_h999(monkeypatch: pytest.MonkeyPatch) -> None:
-    import hddl.validate as v
+    import hddl.validation as v
 
     def boom(*_: object) -> None:
         raise RuntimeError("kaputt")

@@ -13,18 +13,18 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .evaluate import Evaluation as Evaluation
-    from .evaluate import evaluate as evaluate
-    from .learn import LearnResult as LearnResult
-    from .learn import learn as learn
+    from .evaluation import Evaluation as Evaluation
+    from .evaluation import evaluate as evaluate
+    from .learning import LearnResult as LearnResult
+    from .learning import learn as learn
 
 __version__ = "0.1.0"
 
 _LAZY: dict[str, str] = {
-    "learn": "vision2htn.learn",
-    "LearnResult": "vision2htn.learn",
-    "evaluate": "vision2htn.evaluate",
-    "Evaluation": "vision2htn.evaluate",
+    "learn": "vision2htn.learning",
+    "LearnResult": "vision2htn.learning",
+    "evaluate": "vision2htn.evaluation",
+    "Evaluation": "vision2htn.evaluation",
 }
 
 

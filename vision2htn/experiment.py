@@ -48,7 +48,7 @@ from typing import IO, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from .config import Cell, DomainSpec, ExperimentConfig
-from .evaluate import (
+from .evaluation import (
     Evaluation,
     append_line,
     atomic_write_text,
@@ -241,8 +241,8 @@ def learn_with_vision2htn(req: LearnRequest) -> LearnOutcome:
     cell stays unfinished; every other outcome — a valid or invalid domain, no HDDL in the
     reply, a learner that cannot learn — is a finished cell.
     """
-    from .learn import DEFAULT_EXAMPLE, learn
-    from .learn import LearnStatus as LS
+    from .learning import DEFAULT_EXAMPLE, learn
+    from .learning import LearnStatus as LS
 
     kwargs: dict[str, Any] = dict(req.options)
     if req.tasks is not None:
@@ -581,7 +581,7 @@ class ExperimentRunner:
             return
         import inspect
 
-        from .learn import learn
+        from .learning import learn
 
         known = set(inspect.signature(learn).parameters)
         unknown = sorted(set(self.config.learn.kwargs()) - known)

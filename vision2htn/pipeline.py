@@ -24,8 +24,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .evaluate import Evaluation, atomic_write_text, evaluate
-from .learn import LearnResult, learn
+from .evaluation import Evaluation, atomic_write_text, evaluate
+from .learning import LearnResult, learn
 from .report import ReportFiles, write_report
 
 __all__ = ["PipelineError", "PipelineResult", "run_example"]

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .config import FACTORS, LEVELS
-from .evaluate import Evaluation, atomic_write_text
+from .evaluation import Evaluation, atomic_write_text
 from .experiment import Manifest, load_cell_results, load_observations
 from .figures import FigureFile, FiguresUnavailable, write_figures
 from .stats import (

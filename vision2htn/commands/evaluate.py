@@ -62,7 +62,7 @@ def problem_sets(values: list[str]) -> str | dict[str, list[str]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..evaluate import EvaluationError, ProblemResult, evaluate
+    from ..evaluation import EvaluationError, ProblemResult, evaluate
 
     if args.jobs is not None and args.jobs < 1:
         print(f"{NAME}: --jobs must be at least 1", file=sys.stderr)

@@ -86,7 +86,7 @@ def resolve_problems(values: list[str], domains: set[str]) -> dict[str, Path]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..evaluate import (
+    from ..evaluation import (
         EvaluationError,
         ProblemResult,
         ProblemStatus,

@@ -109,7 +109,7 @@ class _Ticker:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..learn import LearnError, learn
+    from ..learning import LearnError, learn
     from ..providers import SpecError, is_provider_spec, parse_spec
     from ..transport import PriceTable, Transport
 

@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vision2htn.learn import LearnError
+    from vision2htn.learning import LearnError
     from vision2htn.pipeline import PipelineError, run_example
 
     def say(msg: str) -> None:

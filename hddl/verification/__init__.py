@@ -1,6 +1,6 @@
 """Plan verification, independent of the planner: :func:`verify`.
 
->>> from hddl.verify import verify
+>>> from hddl.verification import verify
 >>> callable(verify)
 True
 
@@ -15,18 +15,6 @@ True
 
 from __future__ import annotations
 
-import sys
-import types
-from typing import Any
-
 from .check import verify
 
 __all__ = ["verify"]
-
-
-class _CallableModule(types.ModuleType):
-    def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        return verify(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule

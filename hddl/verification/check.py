@@ -1,6 +1,6 @@
 """The plan checker behind :func:`hddl.verify`.
 
-Two parts, both on the lifted :class:`~hddl.verify.world.World` (no grounding, nothing from the
+Two parts, both on the lifted :class:`~hddl.verification.world.World` (no grounding, nothing from the
 planner):
 
 * executability: every primitive step names an action with fitting arguments, its precondition

@@ -2,7 +2,7 @@
 closures), predicates, functions, tasks, actions, methods, constants and objects.
 
 All tables are keyed by :func:`hddl.ast.key` (case-folded names).  The first declaration of a
-name wins; duplicates are reported by :mod:`hddl.validate.names`.
+name wins; duplicates are reported by :mod:`hddl.validation.names`.
 
 >>> from hddl.ast import Domain, TypeDecl
 >>> s = Symbols.of(Domain("d", types=(TypeDecl("truck", "vehicle"), TypeDecl("vehicle"))))

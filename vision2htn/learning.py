@@ -464,7 +464,7 @@ def validate_domain(domain: Domain | str, *, against: Domain, strict: bool = Fal
     """``hddl.validate`` through the public lazy attribute.
 
     ``hddl.validate`` is also the name of the subpackage that defines the function: importing
-    the subpackage directly (``from hddl.validate import ...``) would leave the module object in
+    the subpackage directly (``from hddl.validation import ...``) would leave the module object in
     that attribute for every other user of ``hddl.validate(...)`` in the process, so the
     function is looked up here, at call time.
     """

@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 import traceback
-import types as _pytypes
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -201,7 +199,7 @@ def validate(
 
 
 def _verify(diags: list[Diagnostic], sources: dict[str, Source], d: Domain, p: Problem, plan: Plan) -> None:
-    from ..verify import verify
+    from ..verification import verify
 
     rep = verify(d, p, plan)
     diags.extend(rep.diagnostics)
@@ -222,23 +220,3 @@ def _finish(diags: list[Diagnostic], sources: dict[str, Source]) -> Report:
                 with contextlib.suppress(OSError):
                     sources[f] = Source.from_path(f)
     return Report(diags, sources)
-
-
-class _CallableModule(_pytypes.ModuleType):
-    """``hddl.validate`` is both this package and the function: importing a submodule (e.g.
-    ``hddl.validate.command``) binds the package as attribute ``validate`` of ``hddl``, so the
-    package forwards calls to :func:`validate`."""
-
-    def __call__(
-        self,
-        domain: Input,
-        problem: Input | None = None,
-        *,
-        plan: Input | None = None,
-        against: Input | None = None,
-        strict: bool = False,
-    ) -> Report:
-        return validate(domain, problem, plan=plan, against=against, strict=strict)
-
-
-sys.modules[__name__].__class__ = _CallableModule

@@ -28,10 +28,8 @@ import json
 import multiprocessing
 import os
 import re
-import sys
 import tempfile
 import time
-import types
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -1104,15 +1102,3 @@ def evaluate_dir(
         atomic_write_text(out_dir / "evaluate-dir.json", result.model_dump_json(
             indent=1, include={"skipped", "wall"}) + "\n")
     return result
-
-
-class _CallableModule(types.ModuleType):
-    """Importing ``vision2htn.evaluate`` binds this module as the package's ``evaluate``
-    attribute, hiding the function of that name that ``vision2htn`` exports; calling the module
-    calls the function, so ``vision2htn.evaluate(...)`` works either way."""
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Evaluation:
-        return evaluate(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule
