@@ -33,7 +33,9 @@ def test_blocksworld_offline_pipeline_solves_every_problem_set(tmp_path: Path) -
     run = json.loads((tmp_path / "run" / "learn" / "run.json").read_text())
     assert "htn-maker" in json.dumps(run)
     assert result.report is not None
-    assert "100%" in result.report.markdown.read_text()
+    md = result.report.markdown.read_text()
+    assert "100%" in md
+    assert "## Learning" in md and "| learner | htn-maker |" in md and "uncover-and-move/demo.mp4" in md
     assert result.report.html.read_text().startswith("<!DOCTYPE html>") or "<html" in result.report.html.read_text()
 
 

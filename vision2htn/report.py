@@ -298,6 +298,37 @@ def _failures(run: Path) -> _Table | None:
     return _Table(["cell", "error"], rows) if rows else None
 
 
+def _learning_section(folder: Path, notes: list[str]) -> _Section | None:
+    """How the evaluated domain was learned, from a learning run folder (``vision2htn run``)."""
+    path = folder / "run.json"
+    if not path.is_file():
+        return None
+    from .learning import LearnResult
+
+    try:
+        r = LearnResult.load(folder)
+    except (OSError, ValueError) as exc:
+        notes.append(f"{path}: unreadable learning record ({exc})")
+        return None
+    rows = [
+        ["learner", r.learner],
+        ["model", r.model],
+        ["status", r.status.value],
+        ["attempts", str(len(r.attempts))],
+        ["frames sent to the model", str(r.frames.count)],
+        ["model requests", str(r.requests_sent)],
+        ["tokens in / out", f"{r.usage.input_tokens or 0} / {r.usage.output_tokens or 0}"],
+        ["cost", "$0 (no model calls)" if r.requests_sent == 0 and not r.usage.input_tokens
+         else ("unknown" if r.cost_usd is None else f"${r.cost_usd:.4f}")],
+        ["wall time", f"{r.wall_time_s:.1f} s"],
+    ]
+    paragraphs = [f"The domain was learned in `{folder}` (`domain.hddl`, `run.json`)."]
+    if r.frames.sources:
+        paragraphs.append("Demonstrations: " + ", ".join(f"`{d}`" for d in r.frames.sources) + ".")
+    paragraphs.extend(r.input_notes)
+    return _Section("Learning", 2, paragraphs, [_Table(["", "value"], rows)])
+
+
 def build_report(run_dir: str | Path, out_dir: str | Path | None = None,
                  ) -> tuple[str, list[_Section], list[str]]:
     """The title, sections and notes of the report of ``run_dir`` (figures written to
@@ -325,6 +356,10 @@ def build_report(run_dir: str | Path, out_dir: str | Path | None = None,
     if not obs and single.is_file():
         ev = Evaluation.read(single)
         title = f"Vision2HTN evaluation: {ev.domain.name or run.name}"
+        learned = _learning_section(run / "learn", notes)
+        if learned is not None:
+            title = f"Vision2HTN run: {ev.domain.name or run.name}"
+            sections.append(learned)
         sections.extend(_evaluation_sections(ev, "Results"))
         return title, sections, notes
     if not obs:
