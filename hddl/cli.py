@@ -1,8 +1,8 @@
 """The ``hddl`` command: ``hddl check | fmt | parse | plan``.
 
-Each subcommand lives beside the stage it drives and is imported only when used; this module
-only dispatches.  Exit status: 0 success, 1 findings (errors, unsolved, unformatted), 2 usage or
-I/O error.
+Each subcommand lives beside the stage it drives (its module declares its arguments and imports
+the heavy parts only when it runs); this module only dispatches.  Exit status: 0 success,
+1 findings (errors, unsolved, unformatted), 2 usage or I/O error.
 """
 
 from __future__ import annotations
@@ -21,24 +21,30 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hddl", description="HDDL toolkit")
+def build_parser(
+    prog: str, description: str, subcommands: dict[str, tuple[str, str]]
+) -> argparse.ArgumentParser:
+    """An argparse parser with one subparser per entry of ``subcommands``
+    (``name -> (module, help)``); each module provides ``add_arguments(parser)`` and
+    ``run(args) -> int``.  The ``vision2htn`` command is built the same way."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module, help_text) in SUBCOMMANDS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-            continue  # a subcommand not built yet is not offered
+    for name, (module, help_text) in subcommands.items():
+        mod = importlib.import_module(module)
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module)
         mod.add_arguments(p)
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def run_command(
+    prog: str,
+    description: str,
+    subcommands: dict[str, tuple[str, str]],
+    argv: Sequence[str] | None = None,
+) -> int:
+    """Parse ``argv`` and run the chosen subcommand; its return value is the exit status."""
+    parser = build_parser(prog, description, subcommands)
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help(sys.stderr)
@@ -48,8 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(module.run(args))
     except KeyboardInterrupt:  # pragma: no cover
         return 130
-    except BrokenPipeError:  # pragma: no cover
+    except BrokenPipeError:  # pragma: no cover - e.g. `hddl parse big.hddl | head`
         return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_command("hddl", "HDDL toolkit", SUBCOMMANDS, argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,15 +1,16 @@
 """The ``vision2htn`` command.
 
-Each subcommand lives beside the stage it drives and is imported only when used; this module
-only dispatches.  Exit status: 0 success, 1 the job ran but failed, 2 usage or I/O error.
+Each subcommand lives in ``vision2htn/commands/`` (its module declares its arguments and imports
+the pipeline only when it runs); the dispatcher is the ``hddl`` command's
+(:func:`hddl.cli.run_command`).  Exit status: 0 success, 1 the job ran but failed, 2 usage or I/O error.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
 import sys
 from collections.abc import Sequence
+
+from hddl.cli import run_command
 
 # subcommand -> (module, one-line help); the module provides add_arguments(parser) and run(args)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
@@ -25,33 +26,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="vision2htn", description="Learn HTNs from demonstrations")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module, help_text) in SUBCOMMANDS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-            continue  # a subcommand not built yet is not offered
-        p = sub.add_parser(name, help=help_text, description=help_text)
-        p.set_defaults(_module=module)
-        mod.add_arguments(p)
-    return parser
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "command", None):
-        parser.print_help(sys.stderr)
-        return 2
-    module = importlib.import_module(args._module)
-    try:
-        return int(module.run(args))
-    except KeyboardInterrupt:  # pragma: no cover
-        return 130
+    return run_command("vision2htn", "Learn HTNs from demonstrations", SUBCOMMANDS, argv)
 
 
 if __name__ == "__main__":  # pragma: no cover
