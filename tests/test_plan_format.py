@@ -91,9 +91,6 @@ def test_feature_test_plans(corpora: Path) -> None:
 
 
 def test_round_trip_with_writer(corpora: Path) -> None:
-    writer = pytest.importorskip("hddl.writer")
-    if not hasattr(writer, "write_plan"):
-        pytest.skip("hddl.writer.write_plan not there yet")
     for path in _plans(corpora):
         plan = hddl.parse_plan(path)
-        assert hddl.parse_plan(writer.write_plan(plan)) == plan
+        assert hddl.parse_plan(hddl.write_plan(plan)) == plan

@@ -14,6 +14,7 @@ could be logged or cached.
 
 from __future__ import annotations
 
+import abc
 import base64
 import enum
 import hashlib
@@ -335,7 +336,7 @@ def as_int(value: Any) -> int | None:
     return value if isinstance(value, int) and not isinstance(value, bool) else None
 
 
-class Provider:
+class Provider(abc.ABC):
     """Base class of the provider modules: wire format in, wire format out, nothing else.
 
     Subclasses set the class attributes and implement ``build_request``, ``auth_headers``,
@@ -354,14 +355,17 @@ class Provider:
     #: bump when the wire format changes, so old cache entries are not reused
     wire_version: ClassVar[int] = 1
 
+    @abc.abstractmethod
     def build_request(self, request: ModelRequest, *, model: str, base_url: str) -> HttpRequest:
-        raise NotImplementedError
+        """See the class documentation."""
 
+    @abc.abstractmethod
     def auth_headers(self, key: str | None) -> dict[str, str]:
-        raise NotImplementedError
+        """See the class documentation."""
 
+    @abc.abstractmethod
     def parse_response(self, body: bytes) -> ProviderReply:
-        raise NotImplementedError
+        """See the class documentation."""
 
     def parse_error(self, status: int, headers: Mapping[str, str], body: bytes) -> ProviderError:
         """Classify a non-2xx answer (status, ``retry-after`` headers, the API's message)."""
