@@ -12,7 +12,7 @@ them case-sensitively).  ``;`` comments attached to declarations are written bef
 
 >>> import hddl
 >>> d = hddl.parse_domain("(define (domain d) (:predicates (p ?x)) (:action a :parameters (?x) :effect (p ?x)))")
->>> print(hddl.dumps(d))
+>>> print(hddl.dumps(d), end="")
 (define (domain d)
   (:predicates
     (p ?x)

@@ -4,11 +4,10 @@
 >>> callable(verify)
 True
 
-Importing this package makes Python set the attribute ``hddl.verify`` to the package itself
-(overriding the lazily bound function), so the package is made callable and forwards to
-:func:`verify`: ``hddl.verify(domain, problem, plan)`` works however it was imported.
+The package is named for its stage, not for the function: a subpackage ``hddl.verify`` would
+replace the function ``hddl.verify`` as soon as anything imported it.
 
->>> import hddl, hddl.verify
+>>> import hddl, hddl.verification
 >>> callable(hddl.verify)
 True
 """
