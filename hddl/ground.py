@@ -504,42 +504,33 @@ def _gf_not(f: GF) -> GF:
     return ("or" if f[0] == "and" else "and", tuple(_gf_not(p) for p in parts))
 
 
-def _gf_and(parts: Sequence[GF]) -> GF:
+def _gf_join(op: str, parts: Sequence[GF]) -> GF:
+    """``and``/``or`` of ground formulas, flattened, with ``True``/``False`` absorbed."""
+    unit, zero = (True, False) if op == "and" else (False, True)
     out: list[GF] = []
     for p in parts:
-        if p is False:
-            return False
-        if p is True:
+        if p is zero:
+            return zero
+        if p is unit:
             continue
         assert isinstance(p, tuple)
-        if p[0] == "and":
+        if p[0] == op:
             out.extend(p[1])  # type: ignore[arg-type]
         else:
             out.append(p)
     if not out:
-        return True
+        return unit
     if len(out) == 1:
         return out[0]
-    return ("and", tuple(out))
+    return (op, tuple(out))
+
+
+def _gf_and(parts: Sequence[GF]) -> GF:
+    return _gf_join("and", parts)
 
 
 def _gf_or(parts: Sequence[GF]) -> GF:
-    out: list[GF] = []
-    for p in parts:
-        if p is True:
-            return True
-        if p is False:
-            continue
-        assert isinstance(p, tuple)
-        if p[0] == "or":
-            out.extend(p[1])  # type: ignore[arg-type]
-        else:
-            out.append(p)
-    if not out:
-        return False
-    if len(out) == 1:
-        return out[0]
-    return ("or", tuple(out))
+    return _gf_join("or", parts)
 
 
 def _formula_vars(f: ast.Formula | None) -> set[str]:

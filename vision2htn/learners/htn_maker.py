@@ -25,10 +25,11 @@ consistent variable mapping) is dropped; the ones it subsumes are replaced.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -223,17 +224,29 @@ class _Schemas:
 
     def literals(self, f: Formula | None, b: Mapping[str, str]) -> set[Literal] | None:
         """The literals of a conjunctive formula, or None when it is not a conjunction of literals."""
-        out: set[Literal] = set()
-        for c in hddl.ast.conjuncts(f):
-            if isinstance(c, Atom):
-                out.add((True, key(c.predicate), tuple(self.term(x, b) for x in c.args)))
-            elif isinstance(c, Not) and isinstance(c.arg, Atom):
-                out.add((False, key(c.arg.predicate), tuple(self.term(x, b) for x in c.arg.args)))
-            elif isinstance(c, (Equals, Not)):
-                continue  # (in)equalities of the bound objects hold by construction
-            else:
-                return None
-        return out
+        lits = _conjunct_literals(f, b, strict=True)
+        return None if lits is None else set(lits)
+
+
+def _conjunct_literals(
+    f: Formula | None, b: Mapping[str, str], *, strict: bool
+) -> frozenset[Literal] | None:
+    """The ground literals among the top-level conjuncts of ``f`` under binding ``b``.
+
+    (In)equalities are skipped: they hold by construction for the bound objects.  Any other
+    conjunct makes the result None when ``strict``, and is skipped otherwise.
+    """
+    out: set[Literal] = set()
+    for c in hddl.ast.conjuncts(f):
+        if isinstance(c, Atom):
+            out.add((True, key(c.predicate), tuple(_Schemas.term(x, b) for x in c.args)))
+        elif isinstance(c, Not) and isinstance(c.arg, Atom):
+            out.add((False, key(c.arg.predicate), tuple(_Schemas.term(x, b) for x in c.arg.args)))
+        elif isinstance(c, (Equals, Not)) or not strict:
+            continue
+        else:
+            return None
+    return frozenset(out)
 
 
 def _holds_literals(lits: Iterable[Literal], state: frozenset[GroundAtom]) -> bool:
@@ -296,33 +309,22 @@ class HTNMakerOptions:
     #: let a task instance supply what its demonstrated segment made true besides its
     #: annotated effect (see ``_Session._regress``)
     side_effects: bool = True
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _task_effect_literals(task: Task, args: Sequence[str]) -> set[Literal] | None:
+@functools.cache
+def _task_effect_literals(task: Task, args: tuple[str, ...]) -> frozenset[Literal] | None:
+    """The ground effect of an annotated task instance (None: not a conjunction of literals).
+    Cached: the regression asks for the same instances at every search node."""
     b = {key(p.name): a for p, a in zip(task.parameters, args, strict=True)}
-    out: set[Literal] = set()
-    for c in hddl.ast.conjuncts(task.effect):
-        if isinstance(c, Atom):
-            out.add((True, key(c.predicate), tuple(_Schemas.term(x, b) for x in c.args)))
-        elif isinstance(c, Not) and isinstance(c.arg, Atom):
-            out.add((False, key(c.arg.predicate), tuple(_Schemas.term(x, b) for x in c.arg.args)))
-        else:
-            return None
-    return out
+    return _conjunct_literals(task.effect, b, strict=True)
 
 
-def _task_pre_literals(task: Task, args: Sequence[str]) -> set[Literal]:
+@functools.cache
+def _task_pre_literals(task: Task, args: tuple[str, ...]) -> frozenset[Literal]:
     """The literal conjuncts of a task's precondition.  Other conjuncts (``exists``, ``or``,
     ...) restrict where the task may start — checked on the state — but are not regressed."""
     b = {key(p.name): a for p, a in zip(task.parameters, args, strict=True)}
-    out: set[Literal] = set()
-    for c in hddl.ast.conjuncts(task.precondition):
-        if isinstance(c, Atom):
-            out.add((True, key(c.predicate), tuple(_Schemas.term(x, b) for x in c.args)))
-        elif isinstance(c, Not) and isinstance(c.arg, Atom):
-            out.add((False, key(c.arg.predicate), tuple(_Schemas.term(x, b) for x in c.arg.args)))
-    return out
+    return _conjunct_literals(task.precondition, b, strict=False) or frozenset()
 
 
 class _Session:
@@ -367,7 +369,7 @@ class _Session:
                             instances.append(inst)
 
     @staticmethod
-    def _achieves_own(goal: set[Literal], args: tuple[str, ...], start: frozenset[GroundAtom]) -> bool:
+    def _achieves_own(goal: frozenset[Literal], args: tuple[str, ...], start: frozenset[GroundAtom]) -> bool:
         """A method must make true some goal literal about the task's own arguments.
 
         Without this rule a task such as ``make-clear ?b`` with effect ``(and (clear ?b)
@@ -477,7 +479,7 @@ class _Session:
                 inst = tightest[k]
                 if k == (key(task.name), args) and not steps:
                     continue  # a method whose only step is its own task is useless
-                eff = _task_effect_literals(inst.task, inst.args) or set()
+                eff = _task_effect_literals(inst.task, inst.args) or frozenset()
                 # a task instance is relevant for what it achieves about its own arguments; one
                 # that would only supply an argument-free literal (the free gripper) as a side
                 # effect gives methods that call tasks for nothing
