@@ -23,12 +23,9 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from .source import Span
-
-if TYPE_CHECKING:  # pragma: no cover
-    pass
 
 __all__ = [
     "Action",
@@ -431,32 +428,20 @@ class TaskNetwork:
         ids = [s.id for s in self.subtasks]
         if any(i is None for i in ids):
             return False
-        succ: dict[str, set[str]] = {i: set() for i in ids if i is not None}
+        # totally ordered iff peeling the ordering graph leaves exactly one task without a
+        # predecessor at every step (a cycle leaves none: not an order at all)
+        preds: dict[str, set[str]] = {key(i): set() for i in ids if i is not None}
         for o in self.ordering:
-            if o.before in succ and o.after in succ:
-                succ[o.before].add(o.after)
-        # transitive closure by DFS; total iff every pair is comparable
-        reach: dict[str, set[str]] = {}
-
-        def visit(u: str, stack: frozenset[str]) -> set[str]:
-            if u in reach:
-                return reach[u]
-            out: set[str] = set()
-            for v in succ[u]:
-                if v in stack:
-                    continue
-                out.add(v)
-                out |= visit(v, stack | {v})
-            reach[u] = out
-            return out
-
-        keys = list(succ)
-        for u in keys:
-            visit(u, frozenset({u}))
-        for i, a in enumerate(keys):
-            for b in keys[i + 1 :]:
-                if b not in reach[a] and a not in reach[b]:
-                    return False
+            before, after = key(o.before), key(o.after)
+            if before in preds and after in preds and before != after:
+                preds[after].add(before)
+        while preds:
+            sources = [k for k, p in preds.items() if not p]
+            if len(sources) != 1:
+                return False
+            del preds[sources[0]]
+            for p in preds.values():
+                p.discard(sources[0])
         return True
 
     def subtask(self, id: str) -> Subtask | None:
