@@ -91,23 +91,39 @@ def _type(t: TypeRef) -> str:
     return t or ""
 
 
+def _type_rows(
+    names: Sequence[str],
+    types: Sequence[TypeRef],
+    comments: Sequence[tuple[str, ...]] | None = None,
+) -> list[str]:
+    """Rows ``a b - t`` of consecutive names of one type; with ``comments``, a commented name
+    starts a row, its comments written before it."""
+    groups: list[list[int]] = []
+    for i, t in enumerate(types):
+        if not groups or types[groups[-1][-1]] != t or (comments and comments[i]):
+            groups.append([i])
+        else:
+            groups[-1].append(i)
+    rows: list[str] = []
+    for gi, g in enumerate(groups):
+        if comments:
+            rows.extend(f"; {c}".rstrip() for c in comments[g[0]])
+        joined = " ".join(names[i] for i in g)
+        t = types[g[0]]
+        if t is not None:
+            rows.append(f"{joined} - {_type(t)}")
+        elif any(types[i] is not None for h in groups[gi + 1 :] for i in h):
+            # an untyped name before typed ones would take their type on re-reading; spell the
+            # implicit type out so the meaning is kept
+            rows.append(f"{joined} - object")
+        else:
+            rows.append(joined)
+    return rows
+
+
 def _typed_list(items: Sequence[Parameter]) -> str:
     """``?a ?b - block ?c - t``: consecutive items of one type share the ``- type``."""
-    out: list[str] = []
-    group: list[str] = []
-    for i, p in enumerate(items):
-        group.append(p.name)
-        nxt = items[i + 1] if i + 1 < len(items) else None
-        if nxt is None or nxt.type != p.type:
-            out.append(" ".join(group))
-            if p.type is not None:
-                out.append(f"- {_type(p.type)}")
-            elif nxt is not None:
-                # an untyped name before typed ones would take their type on re-reading;
-                # spell the implicit type out so the meaning is kept
-                out.append("- object")
-            group = []
-    return " ".join(out)
+    return " ".join(_type_rows([p.name for p in items], [p.type for p in items]))
 
 
 def _term(t: Term) -> str:
@@ -255,43 +271,16 @@ class _Printer:
 
     # -- declarations -------------------------------------------------------------------
 
-    def _grouped_rows(
-        self,
-        names: Sequence[str],
-        types: Sequence[TypeRef],
-        comments: Sequence[tuple[str, ...]],
-    ) -> list[str]:
-        """Rows ``a b - t`` of consecutive names of one type; a commented name starts a row."""
-        groups: list[list[int]] = []
-        for i, t in enumerate(types):
-            starts = not groups or types[groups[-1][-1]] != t or (self.comments and comments[i])
-            if starts:
-                groups.append([i])
-            else:
-                groups[-1].append(i)
-        rows: list[str] = []
-        for gi, g in enumerate(groups):
-            if self.comments:
-                rows.extend(f"; {c}".rstrip() for c in comments[g[0]])
-            joined = " ".join(names[i] for i in g)
-            t = types[g[0]]
-            if t is not None:
-                rows.append(f"{joined} - {_type(t)}")
-            elif any(types[i] is not None for h in groups[gi + 1 :] for i in h):
-                # an untyped name before typed ones would take their type on re-reading
-                rows.append(f"{joined} - object")
-            else:
-                rows.append(joined)
-        return rows
-
     def types(self, indent: int, types: Sequence[TypeDecl]) -> None:
-        rows = self._grouped_rows(
-            [t.name for t in types], [t.parent for t in types], [t.comments for t in types]
+        rows = _type_rows(
+            [t.name for t in types],
+            [t.parent for t in types],
+            [t.comments for t in types] if self.comments else None,
         )
         self.block(indent, ":types", rows)
 
     def objects(self, indent: int, head: str, objs: Sequence[Parameter]) -> None:
-        rows = self._grouped_rows([p.name for p in objs], [p.type for p in objs], [()] * len(objs))
+        rows = _type_rows([p.name for p in objs], [p.type for p in objs])
         self.block(indent, head, rows)
 
     def predicate_like(self, p: Predicate | FunctionDecl) -> str:
