@@ -47,6 +47,7 @@ __all__ = [
     "GroundModel",
     "GroundTask",
     "GroundTimeout",
+    "Structure",
     "eval_formula",
     "ground",
 ]
@@ -154,6 +155,26 @@ class GroundMethod:
     args: tuple[str, ...] = ()
 
 
+@dataclass(slots=True, frozen=True)
+class Structure:
+    """The relational shape of a ground model, for symmetry detection: what each fact bit
+    means, the static facts, and which objects a renaming may exchange.
+
+    Objects are indices into ``objects``.  Two objects share a ``object_class`` exactly when
+    they belong to the same types and neither is a domain constant, so a renaming that keeps
+    classes (and the static facts) maps the lifted domain onto itself.
+    """
+
+    objects: tuple[str, ...]
+    object_class: tuple[int, ...]
+    #: per fact bit: (predicate key, object indices)
+    atoms: tuple[tuple[str, tuple[int, ...]], ...]
+    #: the facts of static predicates in the initial state, sorted
+    static: tuple[tuple[str, tuple[int, ...]], ...]
+    #: object index by lower-case name
+    index: dict[str, int]
+
+
 @dataclass(slots=True)
 class GroundModel:
     """The ground problem.  Task ids ``0 .. len(actions)-1`` are primitive (the action of that
@@ -172,6 +193,7 @@ class GroundModel:
     goal_possible: bool = True
     total_order: bool = True
     stats: dict[str, float | int | str] = field(default_factory=dict)
+    structure: Structure | None = None
 
     @property
     def top(self) -> int:
@@ -1347,6 +1369,7 @@ def ground(
             if bit is not None:
                 init |= 1 << bit
     model.init = init
+    model.structure = _structure(g, inst, domain)
     goal = _masks(inst.formula(problem.goal, {}, "the goal")) if problem.goal is not None else (0, 0, ())
     if goal is None:
         model.goal_possible = False
@@ -1366,6 +1389,30 @@ def ground(
         }
     )
     return model
+
+
+def _structure(g: _Grounder, inst: _Instantiator, domain: ast.Domain) -> Structure:
+    constants = {g.obj_index[key(c.name)] for c in domain.constants}
+    types_of: list[list[str]] = [[] for _ in g.obj_names]
+    for t, members in sorted(g.type_members.items()):
+        for i in members:
+            types_of[i].append(t)
+    sigs = [
+        (0, i, ()) if i in constants else (1, -1, tuple(types_of[i]))
+        for i in range(len(g.obj_names))
+    ]
+    rank = {sg: r for r, sg in enumerate(sorted(set(sigs)))}
+    atoms: list[tuple[str, tuple[int, ...]]] = [("", ())] * len(inst.fact_names)
+    for fact, bit in inst.fact_bit.items():
+        atoms[bit] = fact
+    static = sorted((p, row) for p, rows in inst.static.items() for row in rows)
+    return Structure(
+        tuple(g.obj_names),
+        tuple(rank[sg] for sg in sigs),
+        tuple(atoms),
+        tuple(static),
+        dict(g.obj_index),
+    )
 
 
 def _effect_atoms_with_forall(

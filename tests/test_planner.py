@@ -53,7 +53,7 @@ def test_features_domain() -> None:
     assert {dc.method for dc in r.plan.decompositions} >= {"m-fetch", "m-goto-move", "m-light"}
 
 
-@pytest.mark.parametrize("search", ["auto", "dfs", "gbfs"])
+@pytest.mark.parametrize("search", ["auto", "dfs", "gbfs", "tabled"])
 def test_goal_is_enforced(search: str) -> None:
     d, p = load("goal", "goal-b")
     r = solve_verified(d, p, search=search)
@@ -61,7 +61,7 @@ def test_goal_is_enforced(search: str) -> None:
     assert [dc.method for dc in r.plan.decompositions] == ["m-b"]
 
 
-@pytest.mark.parametrize("search", ["auto", "dfs", "gbfs"])
+@pytest.mark.parametrize("search", ["auto", "dfs", "gbfs", "tabled"])
 def test_unsatisfiable_goal_is_proven_unsolvable(search: str) -> None:
     d, p = load("goal", "goal-both")
     r = plan(d, p, timeout=20, search=search)
@@ -98,14 +98,14 @@ def test_delete_before_add_and_htn_parameters() -> None:
     assert r.plan.decompositions[0].args == ("b2",)
 
 
-@pytest.mark.parametrize("search", ["auto", "dfs", "gbfs"])
+@pytest.mark.parametrize("search", ["auto", "dfs", "gbfs", "tabled"])
 def test_recursive_wrapper_solvable(search: str) -> None:
     d, p = load("wrapper", "wrapper-solvable")
     r = solve_verified(d, p, search=search)
     assert r.plan is not None and len(r.plan.steps) >= 3
 
 
-@pytest.mark.parametrize("search", ["auto", "dfs", "gbfs"])
+@pytest.mark.parametrize("search", ["auto", "dfs", "gbfs", "tabled"])
 def test_recursive_wrapper_loop_detection_terminates(search: str) -> None:
     """achieve-goals recurses without bound; the visited set makes the space finite."""
     d, p = load("wrapper", "wrapper-unsolvable")
@@ -115,11 +115,31 @@ def test_recursive_wrapper_loop_detection_terminates(search: str) -> None:
 
 
 def test_timeout_is_enforced_from_inside() -> None:
-    d, p = load("infinite", "infinite")
+    d, p = load("infinite-po", "infinite-po")
     r = plan(d, p, timeout=0.5)
     assert r.status is PlanStatus.TIMEOUT
     assert r.stats.time_total < 5
     assert r.stats.nodes_expanded > 0
+
+
+def test_progression_alone_cannot_decide_left_recursion() -> None:
+    d, p = load("infinite", "infinite")
+    for search in ("dfs", "gbfs"):
+        assert plan(d, p, timeout=0.3, search=search).status is PlanStatus.TIMEOUT
+
+
+@pytest.mark.parametrize("search", ["auto", "tabled"])
+def test_tabling_decides_left_recursion(search: str) -> None:
+    d, p = load("infinite", "infinite")
+    r = plan(d, p, timeout=30, search=search)
+    assert r.status is PlanStatus.UNSOLVABLE
+    assert r.stats.time_total < 5
+
+
+def test_tabled_search_needs_a_total_order() -> None:
+    d, p = load("infinite-po", "infinite-po")
+    r = plan(d, p, search="tabled")
+    assert r.status is PlanStatus.ERROR and "totally ordered" in r.message
 
 
 def test_zero_timeout() -> None:
@@ -128,7 +148,7 @@ def test_zero_timeout() -> None:
 
 
 def test_memory_limit() -> None:
-    d, p = load("infinite", "infinite")
+    d, p = load("infinite-po", "infinite-po")
     r = plan(d, p, timeout=30, memory_mb=1)
     assert r.status is PlanStatus.MEMOUT
 

@@ -64,7 +64,7 @@ def test_unsolvable_exits_1(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_timeout_exits_1(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(
-        capsys, str(FIX / "infinite-domain.hddl"), str(FIX / "infinite.hddl"), "--timeout", "0.3"
+        capsys, str(FIX / "infinite-po-domain.hddl"), str(FIX / "infinite-po.hddl"), "--timeout", "0.3"
     )
     assert code == 1 and "timeout" in err
 

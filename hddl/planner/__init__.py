@@ -26,7 +26,7 @@ from .search import search as _search
 
 __all__ = ["PlanResult", "PlanStats", "PlanStatus", "build_plan", "plan"]
 
-SEARCHES = ("auto", "dfs", "gbfs")
+SEARCHES = ("auto", "dfs", "gbfs", "tabled")
 
 
 def _load(obj: Domain | Problem | str | Path, kind: str) -> Domain | Problem:
@@ -90,6 +90,13 @@ def plan(
     stats.ground_methods = sum(1 for m in model.methods if m.task != model.top)
     stats.extra.update({k: v for k, v in model.stats.items()})
     stats.extra["total_order"] = model.total_order
+    if search == "tabled" and not model.total_order:
+        stats.time_total = time.monotonic() - t0
+        return PlanResult(
+            PlanStatus.ERROR,
+            message="the tabled search needs a totally ordered model (methods and network)",
+            stats=stats,
+        )
     limits = Limits(deadline, memory_mb)
     try:
         res = _search(model, limits, search)

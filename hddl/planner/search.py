@@ -35,6 +35,8 @@ from typing import Any, Protocol, TypeVar, Union
 
 from ..ground import GroundModel
 from .heuristic import StateAware, min_actions
+from .symmetry import Symmetry
+from .tabled import tabled_search
 
 __all__ = ["Limits", "Outcome", "SearchResult", "search"]
 
@@ -370,11 +372,11 @@ def _run(gen: Run) -> SearchResult:
             return stop.value  # type: ignore[no-any-return]
 
 
-def _portfolio(dfs: Run, gbfs: Run) -> tuple[SearchResult, str]:
-    """Interleave the two searches, giving each the same CPU time; the first that solves the
-    problem or proves it unsolvable decides.  A DFS that gave up (BOUNDED) leaves GBFS alone."""
-    runs: dict[str, Run] = {"dfs": dfs, "gbfs": gbfs}
-    spent = {"dfs": 0.0, "gbfs": 0.0}
+def _portfolio(runs: dict[str, Run]) -> tuple[SearchResult, str]:
+    """Interleave the searches, giving each the same CPU time; the first that solves the
+    problem or proves it unsolvable decides.  One that gave up (BOUNDED) leaves the others."""
+    spent = dict.fromkeys(runs, 0.0)
+    names = "+".join(runs)
     while runs:
         name = min(runs, key=lambda n: (spent[n], n))
         t = time.monotonic()
@@ -386,7 +388,7 @@ def _portfolio(dfs: Run, gbfs: Run) -> tuple[SearchResult, str]:
                 return r, name
             del runs[name]
         spent[name] += time.monotonic() - t
-    return SearchResult(Outcome.BOUNDED), "dfs+gbfs"
+    return SearchResult(Outcome.BOUNDED), names
 
 
 def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> Run:
@@ -440,6 +442,14 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
     return SearchResult(Outcome.UNSOLVABLE)
 
 
+def _symmetry(model: GroundModel) -> Symmetry | None:
+    """Object symmetries worth an orbit search, or None."""
+    if model.structure is None:
+        return None
+    sym = Symmetry(model)
+    return None if sym.trivial else sym
+
+
 def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> SearchResult:
     """Search ``model`` within ``limits``; ``strategy`` is ``"auto"``, ``"dfs"`` or ``"gbfs"``.
 
@@ -458,15 +468,24 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
         return _TO(model, h) if to else _PO(model, h)
 
     try:
-        if strategy == "gbfs":
+        if strategy == "tabled":
+            r, used = _run(tabled_search(model, limits, h)), "tabled"
+        elif strategy == "gbfs":
             r, used = _run(_gbfs(rep(), model, limits, h)), "gbfs"
         elif strategy == "dfs":
             r, used = _run(_dfs(rep(), model, limits)), "dfs"
         else:
             bound = max(DFS_BOUND, 8 * max((len(m.subtasks) for m in model.methods), default=1))
-            r, used = _portfolio(
-                _deepening(rep(), model, limits, bound), _gbfs(rep(), model, limits, h)
-            )
+            runs: dict[str, Run] = {
+                "dfs": _deepening(rep(), model, limits, bound),
+                "gbfs": _gbfs(rep(), model, limits, h),
+            }
+            if to:
+                runs["tabled"] = tabled_search(model, limits, h)
+                sym = _symmetry(model)
+                if sym is not None:
+                    runs["orbit"] = tabled_search(model, limits, h, sym)
+            r, used = _portfolio(runs)
     except _Stop as stop:
         r, used = SearchResult(stop.outcome), strategy
     if r.outcome == Outcome.BOUNDED:  # both gave up: cannot happen with an unbounded GBFS

@@ -1,0 +1,197 @@
+"""Object symmetries of a ground model: canonical codes of search nodes, and the goal's orbit.
+
+A renaming of objects that keeps their types, the domain constants and the static facts maps
+the lifted domain onto itself, so two search nodes (state and task network) that are renamings
+of each other have renamed successors.  A search that keeps one node per *code* -- the node
+with its objects relabelled by colour refinement and individualisation -- therefore still
+meets every reachable class of nodes.  Codes are sound, not necessarily canonical: equal codes
+always mean the nodes are renamings of each other (the code spells the relabelled node out), so
+merging them loses nothing; a renaming the refinement does not see only costs a duplicate.
+
+The goal, which names objects, is not symmetric.  What such a search can decide is whether
+some renaming of the goal is reachable: the goal's positive facts (and its negative facts over
+matched objects) embedded into a state by a type- and constant-preserving injective map.  If
+no reachable class admits one, the goal itself is unreachable (:meth:`Symmetry.goal_orbit`).
+Reachability pruning during grounding does not break this: pruning only removes what no
+reachable node can use, and the search only expands nodes it reached.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from ..ast import key
+from ..ground import GroundModel
+
+__all__ = ["Symmetry"]
+
+Atom = tuple[int, tuple[int, ...]]
+
+#: backtracking steps the goal-orbit test may take before it answers "maybe" (sound)
+MATCH_BUDGET = 20_000
+
+
+def _bits(state: int) -> list[int]:
+    out: list[int] = []
+    while state:
+        low = state & -state
+        out.append(low.bit_length() - 1)
+        state ^= low
+    return out
+
+
+def _refine(colors: list[int], atoms: Sequence[Atom], n: int) -> list[int]:
+    """Colour refinement: split colours by the multiset of (predicate, position, colours of
+    the fact) an object occurs in, until stable.  Colours stay ranks 0..k-1 in a canonical
+    order, the old colour the first key, so refinement never reorders existing cells."""
+    k = len(set(colors))
+    while True:
+        sig: list[list[tuple[int, int, tuple[int, ...]]]] = [[] for _ in range(n)]
+        for p, args in atoms:
+            cs = tuple([colors[a] for a in args])
+            for pos, a in enumerate(args):
+                sig[a].append((p, pos, cs))
+        keys = [(colors[i], tuple(sorted(sig[i]))) for i in range(n)]
+        order = sorted(set(keys))
+        if len(order) == k:
+            return colors
+        rank = {kk: r for r, kk in enumerate(order)}
+        colors = [rank[kk] for kk in keys]
+        k = len(order)
+
+
+def _normalise(colors: list[int]) -> list[int]:
+    rank = {c: r for r, c in enumerate(sorted(set(colors)))}
+    return [rank[c] for c in colors]
+
+
+class Symmetry:
+    """Codes for (state, network) pairs of ``model`` and the relaxed goal test.
+
+    ``trivial`` is True when the static structure already tells every object apart (no
+    renaming but the identity keeps it), so orbit search would gain nothing.
+    """
+
+    def __init__(self, model: GroundModel) -> None:
+        st = model.structure
+        if st is None:
+            raise ValueError("the ground model carries no structure")
+        self.n = n = len(st.objects)
+        preds = sorted({p for p, _ in st.atoms} | {p for p, _ in st.static})
+        pid = {p: i for i, p in enumerate(preds)}
+        self.atoms: list[Atom] = [(pid[p], args) for p, args in st.atoms]
+        self.static: list[Atom] = [(pid[p], args) for p, args in st.static]
+        # network elements become pseudo-facts: their position and name, over their arguments
+        names: dict[str, int] = {}
+        self.task_atom: list[tuple[int, tuple[int, ...]]] = []
+        items = [(a.name, a.args) for a in model.actions] + [(t.name, t.args) for t in model.tasks]
+        for name, args in items:
+            nid = names.setdefault(key(name), len(names))
+            self.task_atom.append((nid, tuple(st.index[key(x)] for x in args)))
+        self.n_names = max(1, len(names))
+        self.net_base = len(preds)
+        self.base = _refine(_normalise(list(st.object_class)), self.static, n)
+        self.trivial = len(set(self.base)) == n
+        self.classes = st.object_class
+        self._static_ids: dict[tuple[Atom, ...], int] = {}
+        # the goal: positive atoms in an order where each shares objects with earlier ones
+        pos = [self.atoms[b] for b in _bits(model.goal_pos)]
+        self.goal_neg = [self.atoms[b] for b in _bits(model.goal_neg)]
+        ordered: list[Atom] = []
+        seen: set[int] = set()
+        rest = sorted(pos, key=lambda a: (-len(a[1]), a))
+        while rest:
+            best = max(range(len(rest)), key=lambda i: (len(seen & set(rest[i][1])), -i))
+            a = rest.pop(best)
+            ordered.append(a)
+            seen |= set(a[1])
+        self.goal_pos = ordered
+        self.static_index: dict[int, set[tuple[int, ...]]] = {}
+        for sp, sa in self.static:
+            self.static_index.setdefault(sp, set()).add(sa)
+
+    def code(self, state: int, net: Sequence[int]) -> object:
+        """A code of the node: equal codes mean the nodes are renamings of each other."""
+        n = self.n
+        dyn = [self.atoms[b] for b in _bits(state)]
+        base = self.net_base
+        k = self.n_names
+        for i, t in enumerate(net):
+            nid, args = self.task_atom[t]
+            dyn.append((base + i * k + nid, args))
+        colors = _refine(self.base, dyn, n)
+        while True:
+            k_colors = len(set(colors))
+            if k_colors == n:
+                break
+            # individualise the first object of the first non-singleton cell
+            counts = [0] * k_colors
+            for c in colors:
+                counts[c] += 1
+            cell = next(c for c in range(k_colors) if counts[c] > 1)
+            chosen = colors.index(cell)
+            colors = [
+                c + 1 if c > cell or (c == cell and i != chosen) else c
+                for i, c in enumerate(colors)
+            ]
+            colors = _refine(colors, dyn, n)
+        d = tuple(sorted((p, tuple([colors[a] for a in args])) for p, args in dyn))
+        if not self.static:
+            return d
+        s = tuple(sorted((p, tuple([colors[a] for a in args])) for p, args in self.static))
+        sid = self._static_ids.setdefault(s, len(self._static_ids))
+        return d, sid
+
+    def goal_orbit(self, state: int) -> bool:
+        """True unless no renaming of the goal (types and constants kept) holds in ``state``:
+        its positive facts map injectively into the state's facts, and no negative fact over
+        mapped objects holds.  Formula parts of the goal are ignored (a weaker test, so a
+        False stays sound); past :data:`MATCH_BUDGET` steps the answer is True."""
+        index: dict[int, set[tuple[int, ...]]] = {p: set(r) for p, r in self.static_index.items()}
+        for b in _bits(state):
+            pb, ab = self.atoms[b]
+            index.setdefault(pb, set()).add(ab)
+        goal = self.goal_pos
+        cls = self.classes
+        assign: dict[int, int] = {}
+        used: set[int] = set()
+        steps = 0
+
+        def negatives_ok() -> bool:
+            for p, args in self.goal_neg:
+                if all(a in assign for a in args) and tuple(
+                    assign[a] for a in args
+                ) in index.get(p, ()):
+                    return False
+            return True
+
+        def rec(i: int) -> bool:
+            nonlocal steps
+            if i == len(goal):
+                return negatives_ok()
+            p, args = goal[i]
+            for row in sorted(index.get(p, ())):
+                steps += 1
+                if steps > MATCH_BUDGET:
+                    return True
+                new: list[int] = []
+                ok = True
+                for g, o in zip(args, row, strict=True):
+                    a = assign.get(g)
+                    if a is None:
+                        if o in used or cls[g] != cls[o]:
+                            ok = False
+                            break
+                        assign[g] = o
+                        used.add(o)
+                        new.append(g)
+                    elif a != o:
+                        ok = False
+                        break
+                if ok and rec(i + 1):
+                    return True
+                for g in new:
+                    used.discard(assign.pop(g))
+            return False
+
+        return rec(0)

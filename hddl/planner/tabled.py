@@ -1,0 +1,308 @@
+"""Tabled progression for totally ordered models: a compound task is done in one step.
+
+In a total order a task is refined completely before the next one starts, so what a compound
+task ``t`` can do from a state ``s`` is a set of end states ``R(t, s)``, the same wherever the
+pair occurs.  ``R`` is computed by folding each method's subtasks over sets of states and
+tabled (memoised) per pair; recursion through the same pair is a least fixpoint, iterated
+until the pair's set stops growing.  Search then needs one node per *position* in the
+network: expanding the head ``t`` of ``(t, rest)`` folds all of a method's subtasks but the
+last, and the successors are ``(last, rest)`` from each end state.  Keeping the last subtask
+in the network keeps tail recursion -- such as the goal wrapper's ``achieve-goals`` -- a search
+over states instead of one huge table entry.
+
+Plans are rebuilt afterwards from the tables: for each step, a method and a chain of
+intermediate states is found again (a backward search over the folded layers, never using a
+(task, state, end) triple twice on one branch, so a fixpoint's cycles cannot loop it).
+
+Two searches use it (:func:`tabled_search`): greedy best-first on the number of unmet goal
+facts plus the static estimate of the network, over concrete nodes, which finds plans; and
+the same over *codes* of nodes under object symmetries (:mod:`.symmetry`), which proves
+unsolvability when no reachable class admits a renaming of the goal.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Generator, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from ..ground import GroundModel
+from .symmetry import Symmetry
+
+if TYPE_CHECKING:
+    from .search import Limits, Op, SearchResult
+
+__all__ = ["Tables", "tabled_search"]
+
+INF = float("inf")
+#: table entries kept before the tables are dropped (they are recomputed when needed)
+MAX_ENTRIES = 1_500_000
+#: nesting of table computations before the search gives up (Python's stack)
+MAX_DEPTH = 300
+
+
+class GiveUp(Exception):
+    """The tables cannot be computed (too deep a recursion)."""
+
+
+@dataclass(slots=True)
+class _Frame:
+    """A pair being computed: its depth on the stack, the lowest depth of a pair in progress
+    it read (its own when none), the end states so far, and whether a recursive call read
+    them during the current pass."""
+
+    depth: int
+    low: int = -1
+    found: set[int] = field(default_factory=set)
+    read: bool = False
+
+    def __post_init__(self) -> None:
+        if self.low < 0:
+            self.low = self.depth
+
+
+class Tables:
+    """``R(t, s)``: the end states of refining task ``t`` from state ``s``."""
+
+    def __init__(
+        self, model: GroundModel, order: Sequence[Sequence[tuple[int, tuple[int, ...]]]], limits: Limits
+    ) -> None:
+        self.na = len(model.actions)
+        self.actions = model.actions
+        self.order = order
+        self.limits = limits
+        self.memo: dict[tuple[int, int], frozenset[int]] = {}
+        self.active: dict[tuple[int, int], _Frame] = {}
+        self.depth = 0
+        self.computed = 0
+
+    def fold(self, subs: Sequence[int], s: int) -> set[int]:
+        """The end states of doing ``subs`` in order from ``s``."""
+        states: set[int] = {s}
+        na = self.na
+        for u in subs:
+            if u < na:
+                a = self.actions[u]
+                nxt = {
+                    a.apply(x)
+                    for x in states
+                    if x & a.pre_pos == a.pre_pos and not x & a.pre_neg
+                    and (not a.pre_extra or a.applicable(x))
+                }
+            else:
+                nxt = set()
+                for x in states:
+                    nxt |= self.run(u, x)
+            if not nxt:
+                return nxt
+            states = nxt
+        return states
+
+    def run(self, t: int, s: int) -> frozenset[int] | set[int]:
+        """``R(t, s)`` for a compound task ``t`` (tabled)."""
+        k = (t, s)
+        got = self.memo.get(k)
+        if got is not None:
+            return got
+        frame = self.active.get(k)
+        if frame is not None:
+            # recursion through a pair in progress: read its current set, and make every
+            # frame above it provisional down to its depth
+            for f in self.active.values():
+                if f.depth > frame.depth:
+                    f.low = min(f.low, frame.depth)
+            frame.read = True
+            return set(frame.found)
+        if self.depth >= MAX_DEPTH:
+            raise GiveUp
+        self.limits.tick()
+        self.computed += 1
+        me = _Frame(self.depth)
+        self.active[k] = me
+        self.depth += 1
+        found = me.found
+        try:
+            while True:
+                me.read = False
+                before = len(found)
+                for _, subs in self.order[t - self.na]:
+                    found |= self.fold(subs, s)
+                # a fixpoint: nobody read the set while it still grew
+                if not (me.read and len(found) > before):
+                    break
+        finally:
+            self.depth -= 1
+            del self.active[k]
+        if me.low < me.depth:  # depends on a pair still in progress: not final
+            return found
+        if len(self.memo) >= MAX_ENTRIES and not self.active:
+            self.memo.clear()
+        result = frozenset(found)
+        self.memo[k] = result
+        return result
+
+    # -- plan reconstruction ----------------------------------------------------------------
+
+    def ends(self, u: int, x: int) -> frozenset[int] | set[int]:
+        if u < self.na:
+            a = self.actions[u]
+            return {a.apply(x)} if a.applicable(x) else set()
+        return self.run(u, x)
+
+    def refine(self, t: int, s: int, x: int, path: frozenset[tuple[int, int, int]]) -> list[Op] | None:
+        """Ops (as the total-order search writes them) that refine ``t`` from ``s`` to ``x``."""
+        if t < self.na:
+            return [("a", t)]
+        here = (t, s, x)
+        if here in path:
+            return None
+        path = path | {here}
+        for mi, subs in self.order[t - self.na]:
+            chain = self.chain(subs, s, x, path)
+            if chain is not None:
+                return [("m", mi), *chain]
+        return None
+
+    def chain(
+        self, subs: Sequence[int], s: int, x: int, path: frozenset[tuple[int, int, int]]
+    ) -> list[Op] | None:
+        """Ops doing ``subs`` in order from ``s`` and ending in ``x``, or None."""
+        layers: list[set[int]] = [{s}]
+        for u in subs:
+            nxt: set[int] = set()
+            for y in layers[-1]:
+                nxt |= self.ends(u, y)
+            layers.append(nxt)
+        if x not in layers[-1]:
+            return None
+
+        def back(i: int, z: int) -> list[Op] | None:
+            # the ops for subs[:i] from s, ending in z
+            if i == 0:
+                return [] if z == s else None
+            u = subs[i - 1]
+            for y in sorted(layers[i - 1]):
+                if z in self.ends(u, y):
+                    head = back(i - 1, y)
+                    if head is None:
+                        continue
+                    tail = self.refine(u, y, z, path)
+                    if tail is not None:
+                        return head + tail
+            return None
+
+        return back(len(subs), x)
+
+
+# a step of the search: the method at the head, its start state, the state after all its
+# subtasks but the last, and the actions settled at the head afterwards
+Step = tuple[int, int, int, list["Op"]]
+
+
+def tabled_search(
+    model: GroundModel,
+    limits: Limits,
+    h: list[float],
+    symmetry: Symmetry | None = None,
+) -> Generator[None, None, SearchResult]:
+    """Greedy best-first search over tabled steps (see the module docstring).
+
+    With ``symmetry`` nodes are merged by code: the result is then SOLVED (a concrete plan
+    met on the way), UNSOLVABLE (no reachable class admits a renaming of the goal) or BOUNDED
+    (some class does: nothing proven; the search stops there).
+    """
+    from .search import _TO, Outcome, SearchResult
+
+    rep = _TO(model, h)
+    tables = Tables(model, rep.order, limits)
+    na = len(model.actions)
+    goal_pos, goal_neg = model.goal_pos, model.goal_neg
+
+    def value(s: int, net: tuple[int, ...]) -> float:
+        return (
+            sum(h[t] for t in net)
+            + (goal_pos & ~s).bit_count()
+            + (goal_neg & s).bit_count()
+        )
+
+    init_ops: list[Op] = []
+    root = rep.initial(model.init, init_ops)
+    if root is None:
+        return SearchResult(Outcome.UNSOLVABLE)
+    state, net = root
+    if not net:
+        ok = model.goal_holds(state)
+        return SearchResult(Outcome.SOLVED if ok else Outcome.UNSOLVABLE, init_ops)
+
+    def node_key(s: int, n: tuple[int, ...]) -> object:
+        return (s, n) if symmetry is None else symmetry.code(s, n)
+
+    visited: set[object] = {node_key(state, net)}
+    parents: list[int] = [-1]
+    steps: list[Step | None] = [None]
+    states: list[int] = [state]
+    nets: list[tuple[int, ...]] = [net]
+    counter = itertools.count()
+    heap: list[tuple[float, int, int, int]] = [(value(state, net), len(net), next(counter), 0)]
+
+    def plan_ops(i: int, last: Step) -> list[Op]:
+        chain: list[Step] = [last]
+        while i > 0:
+            st = steps[i]
+            assert st is not None
+            chain.append(st)
+            i = parents[i]
+        out: list[Op] = list(init_ops)
+        for mi, s, x, settled in reversed(chain):
+            subs = model.methods[mi].subtasks
+            mid = tables.chain(subs[:-1], s, x, frozenset())
+            assert mid is not None, "a tabled step could not be rebuilt"
+            out += [("m", mi), *mid, *settled]
+        return out
+
+    count = 0
+    try:
+        while heap:
+            i = heapq.heappop(heap)[3]
+            limits.tick()
+            count += 1
+            if count % 4 == 0:
+                yield None
+            s, n = states[i], nets[i]
+            rest = n[1:]
+            for mi, subs in rep.order[n[0] - na]:
+                mids = sorted(tables.fold(subs[:-1], s)) if subs else [s]
+                for x in mids:
+                    settled: list[Op] = []
+                    r = rep.settle(x, subs[-1:] + rest, settled)
+                    if r is None:
+                        continue
+                    s2, n2 = r
+                    limits.generated += 1
+                    step: Step = (mi, s, x, settled)
+                    if not n2:
+                        if model.goal_holds(s2):
+                            return SearchResult(Outcome.SOLVED, plan_ops(i, step))
+                        if symmetry is not None and symmetry.goal_orbit(s2):
+                            return SearchResult(Outcome.BOUNDED)
+                        continue
+                    if not rep.viable(s2, n2[0]):
+                        continue
+                    k = node_key(s2, n2)
+                    if k in visited:
+                        continue
+                    visited.add(k)
+                    v = value(s2, n2)
+                    if v == INF:
+                        continue
+                    j = len(states)
+                    states.append(s2)
+                    nets.append(n2)
+                    parents.append(i)
+                    steps.append(step)
+                    heapq.heappush(heap, (v, len(n2), next(counter), j))
+    except GiveUp:
+        return SearchResult(Outcome.BOUNDED)
+    return SearchResult(Outcome.UNSOLVABLE)

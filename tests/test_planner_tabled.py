@@ -1,0 +1,189 @@
+"""Tabled progression and orbit search: agreement with plain progression, sound symmetry."""
+
+from __future__ import annotations
+
+import itertools
+import time
+from pathlib import Path
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import hddl
+from hddl.ground import ground
+from hddl.planner import PlanStatus, plan
+from hddl.planner.heuristic import min_actions
+from hddl.planner.search import _TO, Limits, Outcome, _run
+from hddl.planner.symmetry import Symmetry
+from hddl.planner.tabled import Tables, tabled_search
+
+FIX = Path(__file__).parent / "fixtures" / "planner"
+BLOCKS = ("a", "b", "c", "d")
+
+
+def pairs_problem(towers: list[list[str]], goal: str) -> tuple[hddl.Domain, hddl.Problem]:
+    """The pairs domain wrapped for a PDDL problem whose initial towers are ``towers``
+    (bottom first)."""
+    facts: list[str] = []
+    for tower in towers:
+        facts.append(f"(on-table {tower[0]})")
+        facts += [f"(on {up} {down})" for down, up in itertools.pairwise(tower)]
+        facts.append(f"(clear {tower[-1]})")
+    pddl = (
+        f"(define (problem q) (:domain pairs) (:objects {' '.join(BLOCKS)} - block)"
+        f" (:init {' '.join(facts)}) (:goal (and {goal})))"
+    )
+    domain = hddl.parse_domain(FIX / "pairs-domain.hddl")
+    return hddl.goal_domain_and_problem(domain, pddl, roots="marked")
+
+
+def model_of(d: hddl.Domain, p: hddl.Problem):  # type: ignore[no-untyped-def]
+    return ground(d, p, deadline=time.monotonic() + 30)
+
+
+towers_st = st.permutations(BLOCKS).flatmap(
+    lambda order: st.lists(st.integers(1, 3), min_size=1, max_size=4).map(
+        lambda sizes: _cut(list(order), sizes)
+    )
+)
+
+
+def _cut(order: list[str], sizes: list[int]) -> list[list[str]]:
+    out: list[list[str]] = []
+    i = 0
+    for n in sizes:
+        if i >= len(order):
+            break
+        out.append(order[i : i + n])
+        i += n
+    if i < len(order):
+        out.append(order[i:])
+    return out
+
+
+goal_atom = st.one_of(
+    st.tuples(st.sampled_from(BLOCKS), st.sampled_from(BLOCKS))
+    .filter(lambda t: t[0] != t[1])
+    .map(lambda t: f"(on {t[0]} {t[1]})"),
+    st.sampled_from(BLOCKS).map(lambda b: f"(on-table {b})"),
+    st.sampled_from(BLOCKS).map(lambda b: f"(not (clear {b}))"),
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(towers=towers_st, goal=st.lists(goal_atom, min_size=1, max_size=4, unique=True))
+def test_tabled_and_orbit_agree_with_progression(towers: list[list[str]], goal: list[str]) -> None:
+    d, p = pairs_problem(towers, " ".join(goal))
+    reference = plan(d, p, timeout=30, search="dfs")
+    assert reference.status in (PlanStatus.SOLVED, PlanStatus.UNSOLVABLE)
+    tabled = plan(d, p, timeout=30, search="tabled")
+    assert tabled.status is reference.status
+    if tabled.plan is not None:
+        assert hddl.verify(d, p, tabled.plan).ok
+    model = model_of(d, p)
+    sym = Symmetry(model)
+    assert not sym.trivial
+    r = _run(tabled_search(model, Limits(time.monotonic() + 30), min_actions(model), sym))
+    if r.outcome == Outcome.UNSOLVABLE:
+        assert reference.status is PlanStatus.UNSOLVABLE
+    else:
+        assert r.outcome in (Outcome.SOLVED, Outcome.BOUNDED)
+
+
+def test_orbit_search_proves_tall_towers_unreachable() -> None:
+    d, p = pairs_problem([["a"], ["b"], ["c"], ["d"]], "(on a b) (on b c)")
+    model = model_of(d, p)
+    r = _run(tabled_search(model, Limits(time.monotonic() + 30), min_actions(model), Symmetry(model)))
+    assert r.outcome == Outcome.UNSOLVABLE
+    assert plan(d, p, timeout=30).status is PlanStatus.UNSOLVABLE
+
+
+def test_orbit_search_gives_up_when_a_renamed_goal_is_reachable() -> None:
+    # a new three-block tower is out of reach, but its renaming c/b/a stands from the start
+    d, p = pairs_problem([["a", "b", "c"], ["d"]], "(on a b) (on b c)")
+    model = model_of(d, p)
+    r = _run(tabled_search(model, Limits(time.monotonic() + 30), min_actions(model), Symmetry(model)))
+    assert r.outcome == Outcome.BOUNDED
+    assert plan(d, p, timeout=30, search="dfs").status is PlanStatus.UNSOLVABLE
+    assert plan(d, p, timeout=30).status is PlanStatus.UNSOLVABLE
+
+
+def test_codes_identify_renamings_only() -> None:
+    d, p = pairs_problem([["a", "b"], ["c"], ["d"]], "(on a b)")
+    model = model_of(d, p)
+    sym = Symmetry(model)
+    bit = {name: i for i, name in enumerate(model.facts)}
+
+    def state(*facts: str) -> int:
+        return sum(1 << bit[f] for f in facts)
+
+    ab = state("(on b a)", "(on-table a)", "(clear b)", "(on-table c)", "(clear c)", "(on-table d)", "(clear d)")
+    cd = state("(on d c)", "(on-table c)", "(clear d)", "(on-table a)", "(clear a)", "(on-table b)", "(clear b)")
+    flat = state(*(f"(on-table {x})" for x in BLOCKS), *(f"(clear {x})" for x in BLOCKS))
+    net = (model.top,)
+    assert sym.code(ab, net) == sym.code(cd, net)
+    assert sym.code(ab, net) != sym.code(flat, net)
+    # the goal (on a b) has the renaming (on b a) in ab, and none in the flat state
+    assert sym.goal_orbit(ab) and not sym.goal_orbit(flat)
+
+
+def test_constants_are_never_renamed() -> None:
+    text = (FIX / "pairs-domain.hddl").read_text().replace(
+        "(:types block)", "(:types block) (:constants a - block)"
+    )
+    domain = hddl.parse_domain(text)
+    pddl = (
+        "(define (problem q) (:domain pairs) (:objects b c - block)"
+        " (:init (on-table a) (clear a) (on-table b) (clear b) (on-table c) (clear c))"
+        " (:goal (on a b)))"
+    )
+    d, p = hddl.goal_domain_and_problem(domain, pddl, roots="marked")
+    model = model_of(d, p)
+    sym = Symmetry(model)
+    bit = {name: i for i, name in enumerate(model.facts)}
+    base = ["(on-table a)", "(clear a)", "(on-table b)", "(clear b)", "(on-table c)", "(clear c)"]
+
+    def stacked(top: str, below: str) -> int:
+        facts = [f for f in base if f not in (f"(on-table {top})", f"(clear {below})")]
+        return sum(1 << bit[f] for f in [*facts, f"(on {top} {below})"])
+
+    net = (model.top,)
+    assert sym.code(stacked("b", "c"), net) == sym.code(stacked("c", "b"), net)
+    assert sym.code(stacked("a", "b"), net) != sym.code(stacked("b", "a"), net)
+    assert sym.code(stacked("a", "b"), net) == sym.code(stacked("a", "c"), net)
+    # a constant maps only to itself: (on a b) has no renaming in "c on b"
+    assert not sym.goal_orbit(stacked("c", "b")) and sym.goal_orbit(stacked("a", "c"))
+
+
+def test_tables_reach_a_fixpoint_through_same_state_recursion() -> None:
+    """(t) -> (t) (noop) recursion at one state still yields the base case's end states."""
+    d = hddl.parse_domain(
+        "(define (domain r) (:predicates (p) (q)) (:task t :parameters ())"
+        " (:method loop :parameters () :task (t) :ordered-subtasks (and (t) (noop)))"
+        " (:method grow :parameters () :task (t) :ordered-subtasks (and (t) (set-q)))"
+        " (:method base :parameters () :task (t) :ordered-subtasks (set-p))"
+        " (:action noop :parameters ()) (:action set-p :parameters () :effect (p))"
+        " (:action set-q :parameters () :precondition (p) :effect (q)))"
+    )
+    p = hddl.parse_problem("(define (problem q) (:domain r) (:htn :ordered-subtasks (t)) (:goal (and (p) (q))))")
+    r = plan(d, p, timeout=30, search="tabled")
+    assert r.status is PlanStatus.SOLVED and r.plan is not None
+    assert hddl.verify(d, p, r.plan).ok
+    assert [s.name for s in r.plan.steps if s.name != "noop"] == ["set-p", "set-q"]
+    model = model_of(d, p)
+    tables = Tables(model, _TO(model, min_actions(model)).order, Limits(time.monotonic() + 30))
+    t = next(i for i, g in enumerate(model.tasks) if g.name == "t") + len(model.actions)
+    ends = tables.run(t, model.init)
+    names = {frozenset(f for i, f in enumerate(model.facts) if s >> i & 1) for s in ends}
+    assert names == {frozenset({"(p)"}), frozenset({"(p)", "(q)"})}
+
+
+def test_tabled_search_on_the_blocksworld_example() -> None:
+    root = Path(__file__).parent.parent / "examples" / "blocksworld"
+    d = hddl.parse_domain(root / "domain.hddl")
+    for pddl in sorted((root / "problems" / "basic").glob("*.pddl"))[:3]:
+        gd, gp = hddl.goal_domain_and_problem(d, pddl)
+        r = plan(gd, gp, timeout=30, search="tabled")
+        assert r.status is PlanStatus.SOLVED and r.plan is not None
+        assert hddl.verify(gd, gp, r.plan).ok
+
