@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/plan_ipc.py [--timeout 60] [--search auto|dfs|gbfs] [--only TEXT]
+    python benchmarks/plan_ipc.py [--timeout 60] [--search auto|dfs|gbfs|tabled] [--only TEXT]
                                   [--out RESULTS.json]
 
 The set: the first three problems (in file-name order) of the total-order domains
@@ -129,7 +129,7 @@ def write_json(path: Path, rows: list[dict[str, Any]]) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timeout", type=float, default=60.0)
-    ap.add_argument("--search", default="auto", choices=("auto", "dfs", "gbfs"))
+    ap.add_argument("--search", default="auto", choices=("auto", "dfs", "gbfs", "tabled"))
     ap.add_argument("--only", default=None, help="run the problems whose path contains TEXT")
     ap.add_argument("--out", type=Path, default=None, help="write the rows as JSON")
     ap.add_argument("--one", nargs=2, metavar=("DOMAIN", "PROBLEM"), help=argparse.SUPPRESS)

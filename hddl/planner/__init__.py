@@ -48,8 +48,9 @@ def plan(
 ) -> PlanResult:
     """Solve ``problem`` over ``domain`` within ``timeout`` seconds (grounding included).
 
-    ``search``: ``"auto"`` (depth-first, falling back to greedy best-first), ``"dfs"`` or
-    ``"gbfs"``.  ``memory_mb`` bounds the peak resident memory of the process.  Never raises for
+    ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first and, on totally
+    ordered models, tabled and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"`` or
+    ``"tabled"`` (totally ordered models only).  ``memory_mb`` bounds the peak resident memory of the process.  Never raises for
     bad input: the status is ERROR with a message.
 
     >>> import hddl

@@ -33,9 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--search",
-        choices=("auto", "dfs", "gbfs"),
+        choices=("auto", "dfs", "gbfs", "tabled"),
         default="auto",
-        help="search strategy (default auto: depth-first, then greedy best-first)",
+        help="search strategy (default auto: depth-first, greedy best-first and, on total order, tabled and orbit search, interleaved)",
     )
     parser.add_argument(
         "--memory-mb", type=float, default=None, help="peak memory limit of the process in MiB"

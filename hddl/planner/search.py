@@ -18,7 +18,8 @@ listed under that order), so the same network reached by different interleavings
 
 Search (``auto``): iterative-deepening depth-first search (successors in increasing heuristic
 order, ties in method order; a network-length bound multiplied by 4 whenever it was hit)
-interleaved at equal CPU time with greedy best-first search on the state-aware heuristic.  The
+interleaved at equal CPU time with greedy best-first search on the state-aware heuristic and,
+on totally ordered models, with tabled progression and orbit search (:mod:`.tabled`).  The
 first that finds a plan or exhausts its space decides; exhausting the space without hitting a
 bound proves the problem unsolvable.
 """
@@ -451,11 +452,14 @@ def _symmetry(model: GroundModel) -> Symmetry | None:
 
 
 def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> SearchResult:
-    """Search ``model`` within ``limits``; ``strategy`` is ``"auto"``, ``"dfs"`` or ``"gbfs"``.
+    """Search ``model`` within ``limits``; ``strategy`` is ``"auto"``, ``"dfs"``, ``"gbfs"``
+    or ``"tabled"`` (a totally ordered model).
 
-    ``auto`` interleaves iterative-deepening DFS (fast per node, proves unsolvability of finite
-    spaces quickly) with greedy best-first search (guided by the state-aware heuristic, copes
-    with deep recursion), at equal CPU time.
+    ``auto`` interleaves, at equal CPU time, iterative-deepening DFS (fast per node, proves
+    unsolvability of finite spaces quickly), greedy best-first search (guided by the
+    state-aware heuristic, copes with deep recursion) and, on totally ordered models, tabled
+    progression (decides left recursion and large wrapper spaces) and -- when objects are
+    interchangeable -- orbit search, which proves goals out of reach of every renaming.
     """
     h = min_actions(model)
     to = model.total_order

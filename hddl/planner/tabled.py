@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import time
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -41,10 +42,16 @@ INF = float("inf")
 MAX_ENTRIES = 1_500_000
 #: nesting of table computations before the search gives up (Python's stack)
 MAX_DEPTH = 300
+#: the first time slice of an expansion, in seconds (doubled while it does not fit)
+SLICE_TIME = 0.05
 
 
 class GiveUp(Exception):
     """The tables cannot be computed (too deep a recursion)."""
+
+
+class SliceOver(Exception):
+    """The time slice of the current expansion ran out (the portfolio's turn is over)."""
 
 
 @dataclass(slots=True)
@@ -77,11 +84,17 @@ class Tables:
         self.active: dict[tuple[int, int], _Frame] = {}
         self.depth = 0
         self.computed = 0
+        self.folds = 0
+        #: ``time.monotonic()`` at which the current slice ends (:class:`SliceOver`)
+        self.slice_end = INF
 
     def fold(self, subs: Sequence[int], s: int) -> set[int]:
         """The end states of doing ``subs`` in order from ``s``."""
         states: set[int] = {s}
         na = self.na
+        self.folds += 1
+        if not self.folds & 0xFF and time.monotonic() > self.slice_end:
+            raise SliceOver
         for u in subs:
             if u < na:
                 a = self.actions[u]
@@ -119,6 +132,8 @@ class Tables:
             raise GiveUp
         self.limits.tick()
         self.computed += 1
+        if not self.computed & 0x3F and time.monotonic() > self.slice_end:
+            raise SliceOver
         me = _Frame(self.depth)
         self.active[k] = me
         self.depth += 1
@@ -240,6 +255,7 @@ def tabled_search(
         return (s, n) if symmetry is None else symmetry.code(s, n)
 
     visited: set[object] = {node_key(state, net)}
+    seen: set[tuple[int, tuple[int, ...]]] = {(state, net)}
     parents: list[int] = [-1]
     steps: list[Step | None] = [None]
     states: list[int] = [state]
@@ -262,18 +278,30 @@ def tabled_search(
             out += [("m", mi), *mid, *settled]
         return out
 
-    count = 0
+    budget = SLICE_TIME
     try:
         while heap:
-            i = heapq.heappop(heap)[3]
-            limits.tick()
-            count += 1
-            if count % 4 == 0:
-                yield None
+            i = heap[0][3]
             s, n = states[i], nets[i]
             rest = n[1:]
-            for mi, subs in rep.order[n[0] - na]:
-                mids = sorted(tables.fold(subs[:-1], s)) if subs else [s]
+            # the whole expansion first: a slice that runs out leaves the node on the heap,
+            # and the finished table entries make the next try faster (its time doubles, so
+            # it ends)
+            tables.slice_end = time.monotonic() + budget
+            try:
+                expansion = [
+                    (mi, subs, sorted(tables.fold(subs[:-1], s)) if subs else [s])
+                    for mi, subs in rep.order[n[0] - na]
+                ]
+            except SliceOver:
+                budget *= 2
+                yield None
+                continue
+            tables.slice_end = INF
+            budget = SLICE_TIME
+            heapq.heappop(heap)
+            limits.tick()
+            for mi, subs, mids in expansion:
                 for x in mids:
                     settled: list[Op] = []
                     r = rep.settle(x, subs[-1:] + rest, settled)
@@ -290,6 +318,11 @@ def tabled_search(
                         continue
                     if not rep.viable(s2, n2[0]):
                         continue
+                    if symmetry is not None:
+                        # codes cost far more than a set lookup: code each node once
+                        if (s2, n2) in seen:
+                            continue
+                        seen.add((s2, n2))
                     k = node_key(s2, n2)
                     if k in visited:
                         continue
@@ -303,6 +336,7 @@ def tabled_search(
                     parents.append(i)
                     steps.append(step)
                     heapq.heappush(heap, (v, len(n2), next(counter), j))
+            yield None
     except GiveUp:
         return SearchResult(Outcome.BOUNDED)
     return SearchResult(Outcome.UNSOLVABLE)
