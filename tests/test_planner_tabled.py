@@ -6,6 +6,7 @@ import itertools
 import time
 from pathlib import Path
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -187,3 +188,30 @@ def test_tabled_search_on_the_blocksworld_example() -> None:
         assert r.status is PlanStatus.SOLVED and r.plan is not None
         assert hddl.verify(gd, gp, r.plan).ok
 
+
+
+# the study's Claude Blocksworld domain builds towers of fixed heights only: through the
+# achieve-goals wrapper, these problems were beyond the progression searches' 60 s
+CLAUDE = "blocksworld_null_claude_noTask_noExample.hddl"
+STUDY_VERDICTS = [
+    ("intermediate/1_9.pddl", PlanStatus.UNSOLVABLE),  # a six-block tower
+    ("intermediate/1_10.pddl", PlanStatus.UNSOLVABLE),  # seven
+    ("hard/2_7.pddl", PlanStatus.UNSOLVABLE),  # eight
+    ("hard/2_6.pddl", PlanStatus.SOLVED),  # four two-block towers
+    ("hard/hard_4.pddl", PlanStatus.SOLVED),  # two four-block towers
+]
+
+
+@pytest.mark.corpus
+@pytest.mark.parametrize(("problem", "expected"), STUDY_VERDICTS, ids=[p for p, _ in STUDY_VERDICTS])
+def test_study_wrapper_problems_are_decided(corpora: Path, problem: str, expected: PlanStatus) -> None:
+    base = corpora / "vision2htn"
+    domain = hddl.parse_domain(base / "outputs-sample" / CLAUDE)
+    pddl = base / "planning_files" / "blocksworld" / "pddl_problems" / problem
+    d, p = hddl.goal_domain_and_problem(domain, pddl)
+    r = plan(d, p, timeout=60)
+    assert r.status is expected, r.message
+    if expected is PlanStatus.SOLVED:
+        assert r.plan is not None and hddl.verify(d, p, r.plan).ok
+    else:
+        assert r.stats.search == "orbit"
