@@ -102,3 +102,10 @@ def test_grounding_error_is_located(capsys: pytest.CaptureFixture[str], tmp_path
     code, _, err = run(capsys, str(FIX / "goal-domain.hddl"), str(prob), "--format", "json")
     assert code == 2
     assert f"{prob}:2:" in err and "Traceback" not in err
+
+
+def test_tabled_search_proves_left_recursion_unsolvable(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(
+        capsys, str(FIX / "infinite-domain.hddl"), str(FIX / "infinite.hddl"), "--search", "tabled"
+    )
+    assert code == 1 and out == "" and "unsolvable" in err and "tabled" in err
