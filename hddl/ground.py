@@ -245,13 +245,20 @@ class _Relation:
             index.setdefault(tuple(row[i] for i in positions), []).append(row)
         return True
 
-    def lookup(self, positions: tuple[int, ...], values: tuple[int, ...]) -> list[tuple[int, ...]]:
+    def lookup(
+        self,
+        positions: tuple[int, ...],
+        values: tuple[int, ...],
+        clock: _Deadline | None = None,
+    ) -> list[tuple[int, ...]]:
         if not positions:
             return self.rows
         index = self.indexes.get(positions)
         if index is None:
             index = {}
             for row in self.rows:
+                if clock is not None:
+                    clock.tick()  # an index over millions of rows takes seconds
                 index.setdefault(tuple(row[i] for i in positions), []).append(row)
             self.indexes[positions] = index
         return index.get(values, [])
@@ -277,7 +284,7 @@ class _Deadline:
 
     def tick(self) -> None:
         self.count += 1
-        if self.count & 0x3FF == 0 and time.monotonic() > self.deadline:
+        if self.count & 0xFF == 0 and time.monotonic() > self.deadline:
             raise GroundTimeout
 
     def check(self) -> None:
@@ -464,7 +471,7 @@ class _Grounder:
                 return
             rel, positions, sources, binds, repeats = steps[depth]
             values = tuple(t[1] if t[0] == "c" else binding[t[1]] for t in sources)
-            for row in rel.lookup(positions, values):
+            for row in rel.lookup(positions, values, clock):
                 clock.tick()
                 ok = True
                 for k, vi in binds:
@@ -948,6 +955,7 @@ def _bottom_up(
                 if b in seen:
                     continue
                 seen.add(b)
+                g.clock.tick()
                 pre_gf = pre_fn(b)
                 if pre_gf is False or (cons_fn is not None and cons_fn(b)):
                     continue
@@ -1016,6 +1024,7 @@ def _top_down(
             if not ok:
                 continue
             for b in g.join(lm.domains, local[li], rels, bound):
+                g.clock.tick()
                 pre_gf = lm.pre(b)
                 if pre_gf is False or (lm.cons is not None and lm.cons(b)):
                     continue
@@ -1291,6 +1300,7 @@ def ground(
     # provisional encoding: primitive -> ("a", index), compound -> ("t", index)
     prov: list[tuple[str, int, int, list[tuple[str, int]], tuple[frozenset[int], ...] | None, tuple[str, ...]]] = []
     for li, b, pre_gf in raw_methods:
+        g.clock.tick()
         lm = lms[li]
         pre = _masks(pre_gf)
         if pre is None:

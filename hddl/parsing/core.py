@@ -12,7 +12,6 @@ yields the same nodes as the grammar (a test proves it) several times faster.
 from __future__ import annotations
 
 import difflib
-import gc
 import importlib.resources
 import threading
 from bisect import bisect_left
@@ -27,6 +26,7 @@ from lark.grammar import Rule
 from .. import ast as A
 from .. import codes
 from ..diagnostics import Diagnostic, Report
+from ..runtime import paused_gc
 from ..source import Source, Span
 from . import fast
 from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
@@ -858,20 +858,12 @@ def parse_source(
     """
     lark, builder = lark_parser()
     diagnostics: list[Diagnostic] = []
-    # Building an AST allocates hundreds of thousands of small objects and no cycles; the
-    # cyclic garbage collector would rescan them again and again (40% of the time on big
-    # problems), so it is paused while parsing.
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with paused_gc():
         tokens = tokenize(source.text)
         with _LOCK:
             builder.begin(source, diagnostics)
             reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast, use_whole)
             node = reader.read(kind)
-    finally:
-        if gc_was_enabled:
-            gc.enable()
     report = Report(diagnostics, {source.path or "<string>": source})
     return Parsed(node, report, source)
 

@@ -20,6 +20,7 @@ from pathlib import Path
 from ..ast import Decomposition, Domain, Plan, PlanStep, Problem
 from ..diagnostics import ParseError
 from ..ground import GroundError, GroundModel, GroundTimeout, ground
+from ..runtime import paused_gc
 from .result import PlanResult, PlanStats, PlanStatus
 from .search import Limits, Op, Outcome
 from .search import search as _search
@@ -59,6 +60,17 @@ def plan(
     >>> hddl.plan(d, p).status.value
     'solved'
     """
+    with paused_gc():
+        return _plan(domain, problem, timeout, memory_mb, search)
+
+
+def _plan(
+    domain: Domain | str | Path,
+    problem: Problem | str | Path,
+    timeout: float,
+    memory_mb: float | None,
+    search: str,
+) -> PlanResult:
     t0 = time.monotonic()
     stats = PlanStats(search=search)
     if search not in SEARCHES:

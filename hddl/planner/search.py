@@ -83,6 +83,11 @@ class Limits:
     expanded: int = 0
     generated: int = 0
 
+    def check(self, now: float) -> None:
+        """Raise TIMEOUT if ``now`` (``time.monotonic()``) is past the deadline."""
+        if now > self.deadline:
+            raise _Stop(Outcome.TIMEOUT)
+
     def tick(self) -> None:
         self.expanded += 1
         if self.expanded & 0xFF == 0:

@@ -88,13 +88,20 @@ class Tables:
         #: ``time.monotonic()`` at which the current slice ends (:class:`SliceOver`)
         self.slice_end = INF
 
+    def check_clock(self) -> None:
+        """The deadline and the slice, read often: one table entry can take long."""
+        now = time.monotonic()
+        self.limits.check(now)
+        if now > self.slice_end:
+            raise SliceOver
+
     def fold(self, subs: Sequence[int], s: int) -> set[int]:
         """The end states of doing ``subs`` in order from ``s``."""
         states: set[int] = {s}
         na = self.na
         self.folds += 1
-        if not self.folds & 0xFF and time.monotonic() > self.slice_end:
-            raise SliceOver
+        if not self.folds & 0x3F:
+            self.check_clock()
         for u in subs:
             if u < na:
                 a = self.actions[u]
@@ -116,6 +123,9 @@ class Tables:
     def run(self, t: int, s: int) -> frozenset[int] | set[int]:
         """``R(t, s)`` for a compound task ``t`` (tabled)."""
         k = (t, s)
+        self.folds += 1
+        if not self.folds & 0x3F:
+            self.check_clock()
         got = self.memo.get(k)
         if got is not None:
             return got
@@ -132,8 +142,6 @@ class Tables:
             raise GiveUp
         self.limits.tick()
         self.computed += 1
-        if not self.computed & 0x3F and time.monotonic() > self.slice_end:
-            raise SliceOver
         me = _Frame(self.depth)
         self.active[k] = me
         self.depth += 1
