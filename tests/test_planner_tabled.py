@@ -215,3 +215,41 @@ def test_study_wrapper_problems_are_decided(corpora: Path, problem: str, expecte
         assert r.plan is not None and hddl.verify(d, p, r.plan).ok
     else:
         assert r.stats.search == "orbit"
+
+
+def _rename(facts: frozenset[str], perm: dict[str, str]) -> frozenset[str]:
+    out = set()
+    for f in facts:
+        name, *args = f[1:-1].split()
+        out.add(f"({' '.join([name, *(perm[a] for a in args)])})")
+    return frozenset(out)
+
+
+def _state_facts(towers: list[list[str]]) -> frozenset[str]:
+    facts: set[str] = set()
+    for tower in towers:
+        facts.add(f"(on-table {tower[0]})")
+        facts |= {f"(on {up} {down})" for down, up in itertools.pairwise(tower)}
+        facts.add(f"(clear {tower[-1]})")
+    return frozenset(facts)
+
+
+@settings(max_examples=60, deadline=None)
+@given(one=towers_st, two=towers_st)
+def test_codes_are_equal_exactly_for_renamings(one: list[list[str]], two: list[list[str]]) -> None:
+    """Soundness (equal codes only for renamings) checked against all 24 renamings; on these
+    forests colour refinement is also complete, so every renaming gets the same code."""
+    d, p = pairs_problem([["a"], ["b"], ["c"], ["d"]], "(on a b)")
+    model = model_of(d, p)
+    sym = Symmetry(model)
+    bit = {name: i for i, name in enumerate(model.facts)}
+    a, b = _state_facts(one), _state_facts(two)
+
+    def state(facts: frozenset[str]) -> int:
+        return sum(1 << bit[f] for f in facts)
+
+    renamings = [dict(zip(BLOCKS, perm, strict=True)) for perm in itertools.permutations(BLOCKS)]
+    isomorphic = any(_rename(a, r) == b for r in renamings)
+    net = (model.top,)
+    assert (sym.code(state(a), net) == sym.code(state(b), net)) is isomorphic
+    assert all(sym.code(state(_rename(a, r)), net) == sym.code(state(a), net) for r in renamings)
