@@ -271,7 +271,9 @@ def tabled_search(
     counter = itertools.count()
     heap: list[tuple[float, int, int, int]] = [(value(state, net), len(net), next(counter), 0)]
 
-    def plan_ops(i: int, last: Step) -> list[Op]:
+    def plan_ops(i: int, last: Step) -> list[Op] | None:
+        """The ops of the path to node ``i`` and then ``last``; None if a step cannot be rebuilt
+        (too deep for Python's stack; the other searches then carry on)."""
         chain: list[Step] = [last]
         while i > 0:
             st = steps[i]
@@ -281,8 +283,12 @@ def tabled_search(
         out: list[Op] = list(init_ops)
         for mi, s, x, settled in reversed(chain):
             subs = model.methods[mi].subtasks
-            mid = tables.chain(subs[:-1], s, x, frozenset())
-            assert mid is not None, "a tabled step could not be rebuilt"
+            try:
+                mid = tables.chain(subs[:-1], s, x, frozenset())
+            except (RecursionError, GiveUp):
+                return None
+            if mid is None:  # pragma: no cover - the tables hold x, so a chain exists
+                return None
             out += [("m", mi), *mid, *settled]
         return out
 
@@ -320,7 +326,10 @@ def tabled_search(
                     step: Step = (mi, s, x, settled)
                     if not n2:
                         if model.goal_holds(s2):
-                            return SearchResult(Outcome.SOLVED, plan_ops(i, step))
+                            ops = plan_ops(i, step)
+                            if ops is None:
+                                return SearchResult(Outcome.BOUNDED)
+                            return SearchResult(Outcome.SOLVED, ops)
                         if symmetry is not None and symmetry.goal_orbit(s2):
                             return SearchResult(Outcome.BOUNDED)
                         continue
@@ -345,6 +354,6 @@ def tabled_search(
                     steps.append(step)
                     heapq.heappush(heap, (v, len(n2), next(counter), j))
             yield None
-    except GiveUp:
+    except (GiveUp, RecursionError):
         return SearchResult(Outcome.BOUNDED)
     return SearchResult(Outcome.UNSOLVABLE)
