@@ -253,3 +253,30 @@ def test_codes_are_equal_exactly_for_renamings(one: list[list[str]], two: list[l
     net = (model.top,)
     assert (sym.code(state(a), net) == sym.code(state(b), net)) is isomorphic
     assert all(sym.code(state(_rename(a, r)), net) == sym.code(state(a), net) for r in renamings)
+
+
+def test_too_deep_a_recursion_makes_tabling_give_up() -> None:
+    """(t n400) recurses 400 levels before anything is done: beyond the tabled search's stack,
+    which gives up with a reason, while the portfolio still solves it."""
+    nums = [f"n{i}" for i in range(401)]
+    d = hddl.parse_domain(
+        "(define (domain deep) (:types num) (:predicates (succ ?a ?b - num) (zero ?n - num)"
+        " (ticked ?n - num))"
+        " (:task t :parameters (?n - num))"
+        " (:method base :parameters (?n - num) :task (t ?n) :precondition (zero ?n)"
+        "  :ordered-subtasks ())"
+        " (:method step :parameters (?n ?p - num) :task (t ?n) :precondition (succ ?p ?n)"
+        "  :ordered-subtasks (and (t ?p) (tick ?n)))"
+        " (:action tick :parameters (?n - num) :effect (ticked ?n)))"
+    )
+    succ = " ".join(f"(succ {a} {b})" for a, b in itertools.pairwise(nums))
+    p = hddl.parse_problem(
+        f"(define (problem q) (:domain deep) (:objects {' '.join(nums)} - num)"
+        f" (:htn :ordered-subtasks (t n400)) (:init (zero n0) {succ}) (:goal (ticked n400)))"
+    )
+    r = plan(d, p, timeout=30, search="tabled")
+    assert r.status is PlanStatus.TIMEOUT and "gave up" in r.message
+    assert r.stats.time_total < 10
+    solved = plan(d, p, timeout=60)
+    assert solved.status is PlanStatus.SOLVED and solved.plan is not None
+    assert len(solved.plan.steps) == 400 and hddl.verify(d, p, solved.plan).ok

@@ -137,6 +137,8 @@ def _plan(
         PlanStatus.TIMEOUT: f"no plan found within {timeout:g} s",
         PlanStatus.MEMOUT: f"memory limit of {memory_mb} MiB exceeded",
     }[status]
+    if status is PlanStatus.TIMEOUT and res.note:
+        message = res.note
     return PlanResult(status, message=message, stats=stats)
 
 

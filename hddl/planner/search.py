@@ -112,6 +112,8 @@ class SearchResult:
     ops: list[Op] = field(default_factory=list)
     total_order: bool = True
     search: str = ""
+    #: why a search gave up (BOUNDED) without deciding, for the message
+    note: str = ""
 
 
 # --------------------------------------------------------------------------------------------
@@ -497,7 +499,7 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
             r, used = _portfolio(runs)
     except _Stop as stop:
         r, used = SearchResult(stop.outcome), strategy
-    if r.outcome == Outcome.BOUNDED:  # both gave up: cannot happen with an unbounded GBFS
+    if r.outcome == Outcome.BOUNDED:  # all gave up: cannot happen with an unbounded GBFS
         r.outcome = Outcome.TIMEOUT
     r.total_order = to
     r.search = used

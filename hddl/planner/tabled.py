@@ -42,6 +42,7 @@ INF = float("inf")
 MAX_ENTRIES = 1_500_000
 #: nesting of table computations before the search gives up (Python's stack)
 MAX_DEPTH = 300
+DEEP = f"the tabled search gave up: a task recursion deeper than {MAX_DEPTH} levels"
 #: the first time slice of an expansion, in seconds (doubled while it does not fit)
 SLICE_TIME = 0.05
 
@@ -328,7 +329,7 @@ def tabled_search(
                         if model.goal_holds(s2):
                             ops = plan_ops(i, step)
                             if ops is None:
-                                return SearchResult(Outcome.BOUNDED)
+                                return SearchResult(Outcome.BOUNDED, note=DEEP)
                             return SearchResult(Outcome.SOLVED, ops)
                         if symmetry is not None and symmetry.goal_orbit(s2):
                             return SearchResult(Outcome.BOUNDED)
@@ -355,5 +356,5 @@ def tabled_search(
                     heapq.heappush(heap, (v, len(n2), next(counter), j))
             yield None
     except (GiveUp, RecursionError):
-        return SearchResult(Outcome.BOUNDED)
+        return SearchResult(Outcome.BOUNDED, note=DEEP)
     return SearchResult(Outcome.UNSOLVABLE)
