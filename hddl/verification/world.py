@@ -294,7 +294,8 @@ class World:
         return True
 
     def failing_parts(self, f: Formula | None, state: State, binding: Binding) -> list[str]:
-        """The top-level conjuncts of ``f`` that are false, rendered with objects for variables."""
+        """The top-level conjuncts of ``f`` that are false (of a ``forall``: those of its first
+        failing instance), rendered with objects for variables."""
         if f is None:
             return []
         if isinstance(f, And):
@@ -302,6 +303,16 @@ class World:
             for a in f.args:
                 out.extend(self.failing_parts(a, state, binding))
             return out
+        if isinstance(f, Forall):
+            # the first instance that fails says more than the whole quantifier
+            try:
+                for b in self.assignments(f.parameters, binding):
+                    inner = self.failing_parts(f.body, state, b)
+                    if inner:
+                        return inner
+                return []
+            except Unbound:
+                return [self.render(f, binding)]
         try:
             ok = self.holds(f, state, binding)
         except Unbound:
