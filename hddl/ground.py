@@ -491,6 +491,7 @@ class _Grounder:
                     binding[vi] = -1
 
         rec(0)
+        del rec  # the closure refers to itself: break the cycle, or only the cyclic GC frees it
         return out
 
 

@@ -269,3 +269,25 @@ def test_ipc_problems(corpora: Path, folder: str, problem: str) -> None:
     p = hddl.parse_problem(base / problem)
     r = solve_verified(d, p, timeout=30)
     assert r.plan is not None and len(r.plan.steps) > 0
+
+
+@pytest.mark.parametrize(
+    ("domain", "problem"),
+    [("features", "features"), ("po", "po"), ("wrapper", "wrapper-solvable"), ("goal", "goal-both")],
+)
+def test_planning_leaves_no_cyclic_garbage(domain: str, problem: str) -> None:
+    """plan() pauses the cyclic garbage collector, so whatever it builds must be freed by
+    reference counting alone (self-referencing closures would pile up during a search)."""
+    import gc
+
+    d, p = load(domain, problem)
+    gc.collect()
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        r = plan(d, p, timeout=20)
+        assert r.status in (PlanStatus.SOLVED, PlanStatus.UNSOLVABLE)
+        assert gc.collect() == 0
+    finally:
+        if was:
+            gc.enable()

@@ -194,4 +194,7 @@ class Symmetry:
                     used.discard(assign.pop(g))
             return False
 
-        return rec(0)
+        try:
+            return rec(0)
+        finally:
+            del rec  # a self-referencing closure: free it without the cyclic GC

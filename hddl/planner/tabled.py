@@ -217,7 +217,10 @@ class Tables:
                         return head + tail
             return None
 
-        return back(len(subs), x)
+        try:
+            return back(len(subs), x)
+        finally:
+            del back  # a self-referencing closure: free it without the cyclic GC
 
 
 # a step of the search: the method at the head, its start state, the state after all its
