@@ -486,7 +486,7 @@ class _Grounder:
                             ok = False
                             break
                 if ok:
-                    rec(depth + 1)
+                    rec(depth + 1)  # noqa: F821 (deleted after the join)
                 for _, vi in binds:
                     binding[vi] = -1
 

@@ -188,7 +188,7 @@ class Symmetry:
                     elif a != o:
                         ok = False
                         break
-                if ok and rec(i + 1):
+                if ok and rec(i + 1):  # noqa: F821 (deleted after the match)
                     return True
                 for g in new:
                     used.discard(assign.pop(g))

@@ -209,7 +209,7 @@ class Tables:
             u = subs[i - 1]
             for y in sorted(layers[i - 1]):
                 if z in self.ends(u, y):
-                    head = back(i - 1, y)
+                    head = back(i - 1, y)  # noqa: F821 (deleted after the chain)
                     if head is None:
                         continue
                     tail = self.refine(u, y, z, path)
