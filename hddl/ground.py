@@ -117,7 +117,8 @@ class GroundAction:
     def applicable(self, state: int) -> bool:
         if state & self.pre_pos != self.pre_pos or state & self.pre_neg:
             return False
-        return all(eval_formula(f, state) for f in self.pre_extra)
+        # most preconditions are plain masks: no generator for the rare formula parts
+        return not self.pre_extra or all(eval_formula(f, state) for f in self.pre_extra)
 
     def apply(self, state: int) -> int:
         """Delete before add; conditional effects evaluated in the state before the action."""

@@ -507,19 +507,23 @@ def _atomic_write(path: Path, text: str) -> None:
         raise
 
 
+def _source(obj: str | os.PathLike[str], what: str, placeholder: str) -> tuple[str, str]:
+    """(text, label) of a path or of text given directly (it has a parenthesis or a line
+    break); :class:`LearnError` naming ``what`` when the file cannot be read."""
+    if isinstance(obj, os.PathLike) or ("(" not in obj and "\n" not in obj):
+        path = Path(obj)
+        try:
+            return path.read_text("utf-8"), str(path)
+        except OSError as exc:
+            raise LearnError(f"cannot read {what} {path}: {exc.strerror or exc}") from exc
+    return str(obj), placeholder
+
+
 def _read_domain(domain: str | os.PathLike[str] | Domain) -> tuple[Domain, str, str]:
     """(AST, text for the prompt, a label) of the PDDL domain."""
     if isinstance(domain, Domain):
         return domain, hddl.dumps(domain, comments=True), domain.name
-    if isinstance(domain, os.PathLike) or ("(" not in domain and "\n" not in domain):
-        path = Path(domain)
-        try:
-            text = path.read_text("utf-8")
-        except OSError as exc:
-            raise LearnError(f"cannot read the PDDL domain {path}: {exc.strerror or exc}") from exc
-        label = str(path)
-    else:
-        text, label = str(domain), "<domain>"
+    text, label = _source(domain, "the PDDL domain", "<domain>")
     parsed = hddl.load(text, kind="domain", filename=label)
     if not isinstance(parsed.node, Domain) or not parsed.report.ok:
         raise LearnError(f"the PDDL domain {label} has errors:\n{parsed.report.to_text(summary=False)}")
@@ -534,15 +538,7 @@ def _read_tasks(
         return None, None, []
     if isinstance(tasks, TaskAnnotations):
         return tasks, hddl.dumps(tasks, comments=True), []
-    if isinstance(tasks, os.PathLike) or ("(" not in tasks and "\n" not in tasks):
-        path = Path(tasks)
-        try:
-            text = path.read_text("utf-8")
-        except OSError as exc:
-            raise LearnError(f"cannot read the tasks file {path}: {exc.strerror or exc}") from exc
-        label = str(path)
-    else:
-        text, label = str(tasks), "<tasks>"
+    text, label = _source(tasks, "the tasks file", "<tasks>")
     parsed = hddl.load(text, kind="tasks", filename=label)
     if not isinstance(parsed.node, TaskAnnotations):
         raise LearnError(f"no annotated tasks in {label}:\n{parsed.report.to_text(summary=False)}")

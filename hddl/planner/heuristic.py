@@ -26,7 +26,13 @@ def min_actions(model: GroundModel) -> list[float]:
     """
     h: list[float] = [0.0 if a.hidden else 1.0 for a in model.actions]
     h.extend(INF for _ in model.tasks)
-    methods = [(m.task, m.subtasks) for m in model.methods]
+    _relax(h, [(m.task, m.subtasks) for m in model.methods])
+    return h
+
+
+def _relax(h: list[float], methods: list[tuple[int, tuple[int, ...]]]) -> None:
+    """Lower each compound task's cost in ``h`` to its cheapest method's (the sum of its
+    subtasks' costs), to a fixpoint."""
     changed = True
     while changed:
         changed = False
@@ -39,7 +45,6 @@ def min_actions(model: GroundModel) -> list[float]:
             if c < h[task]:
                 h[task] = c
                 changed = True
-    return h
 
 
 class StateAware:
@@ -125,19 +130,7 @@ class StateAware:
             if reached & pre[i] != pre[i]:
                 h[i] = INF
         h.extend(INF for _ in self.model.tasks)
-        changed = True
-        methods = self.methods
-        while changed:
-            changed = False
-            for task, subs in methods:
-                c = 0.0
-                for st in subs:
-                    c += h[st]
-                    if c == INF:
-                        break
-                if c < h[task]:
-                    h[task] = c
-                    changed = True
+        _relax(h, self.methods)
         if len(self._h) >= self.CACHE:
             self._h.clear()
         self._h[key] = h

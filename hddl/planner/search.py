@@ -91,8 +91,7 @@ class Limits:
     def tick(self) -> None:
         self.expanded += 1
         if self.expanded & 0xFF == 0:
-            if time.monotonic() > self.deadline:
-                raise _Stop(Outcome.TIMEOUT)
+            self.check(time.monotonic())
             if self.memory_mb is not None and self.expanded & 0xFFF == 0:
                 # ru_maxrss is KiB on Linux
                 rss = _peak_rss_mb()
@@ -311,6 +310,20 @@ def _path(parents: list[int], node_ops: list[list[Op]], i: int) -> list[Op]:
     return [op for step in reversed(out) for op in step]
 
 
+def _start(rep: _Rep[N], model: GroundModel) -> tuple[int, N, list[Op]] | SearchResult:
+    """The root node (state, network, the ops that led to it), or the result when the
+    initial network already settles the problem (it cannot start, or it is empty)."""
+    init_ops: list[Op] = []
+    root = rep.initial(model.init, init_ops)
+    if root is None:
+        return SearchResult(Outcome.UNSOLVABLE)
+    state, net = root
+    if not rep.size(net):
+        ok = model.goal_holds(state)
+        return SearchResult(Outcome.SOLVED if ok else Outcome.UNSOLVABLE, init_ops)
+    return state, net, init_ops
+
+
 Run = Generator[None, None, SearchResult]
 #: the search generators yield control every this many expansions (for the portfolio)
 SLICE = 256
@@ -320,14 +333,10 @@ def _dfs(rep: _Rep[N], model: GroundModel, limits: Limits, bound: int = 1 << 62)
     """Depth-first search with a global visited set (complete on finite spaces).  Networks
     longer than ``bound`` are cut off; then exhausting the space proves nothing and the outcome
     is BOUNDED instead of UNSOLVABLE."""
-    init_ops: list[Op] = []
-    root = rep.initial(model.init, init_ops)
-    if root is None:
-        return SearchResult(Outcome.UNSOLVABLE)
-    state, net = root
-    if not rep.size(net):
-        ok = model.goal_holds(state)
-        return SearchResult(Outcome.SOLVED if ok else Outcome.UNSOLVABLE, init_ops)
+    start = _start(rep, model)
+    if isinstance(start, SearchResult):
+        return start
+    state, net, init_ops = start
     visited: set[tuple[int, object]] = {(state, rep.key(net))}
     bounded = False
     path_ops: list[list[Op]] = [init_ops]
@@ -404,14 +413,10 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
     ties go to smaller networks, then to the older node.  Dead ends (infinite estimate) are
     dropped, which is sound: the estimate is infinite only when no refinement can succeed."""
     hs = StateAware(model) if len(model.methods) + len(model.actions) <= STATE_HEURISTIC_LIMIT else None
-    init_ops: list[Op] = []
-    root = rep.initial(model.init, init_ops)
-    if root is None:
-        return SearchResult(Outcome.UNSOLVABLE)
-    state, net = root
-    if not rep.size(net):
-        ok = model.goal_holds(state)
-        return SearchResult(Outcome.SOLVED if ok else Outcome.UNSOLVABLE, init_ops)
+    start = _start(rep, model)
+    if isinstance(start, SearchResult):
+        return start
+    state, net, init_ops = start
     visited: set[tuple[int, object]] = {(state, rep.key(net))}
     parents: list[int] = [-1]
     node_ops: list[list[Op]] = [init_ops]

@@ -62,13 +62,9 @@ class _Frame:
     them during the current pass."""
 
     depth: int
-    low: int = -1
+    low: int
     found: set[int] = field(default_factory=set)
     read: bool = False
-
-    def __post_init__(self) -> None:
-        if self.low < 0:
-            self.low = self.depth
 
 
 class Tables:
@@ -84,8 +80,8 @@ class Tables:
         self.memo: dict[tuple[int, int], frozenset[int]] = {}
         self.active: dict[tuple[int, int], _Frame] = {}
         self.depth = 0
-        self.computed = 0
-        self.folds = 0
+        #: calls of fold and run, to read the clock every so often
+        self.calls = 0
         #: ``time.monotonic()`` at which the current slice ends (:class:`SliceOver`)
         self.slice_end = INF
 
@@ -100,18 +96,13 @@ class Tables:
         """The end states of doing ``subs`` in order from ``s``."""
         states: set[int] = {s}
         na = self.na
-        self.folds += 1
-        if not self.folds & 0x3F:
+        self.calls += 1
+        if not self.calls & 0x3F:
             self.check_clock()
         for u in subs:
             if u < na:
                 a = self.actions[u]
-                nxt = {
-                    a.apply(x)
-                    for x in states
-                    if x & a.pre_pos == a.pre_pos and not x & a.pre_neg
-                    and (not a.pre_extra or a.applicable(x))
-                }
+                nxt = {a.apply(x) for x in states if a.applicable(x)}
             else:
                 nxt = set()
                 for x in states:
@@ -124,8 +115,8 @@ class Tables:
     def run(self, t: int, s: int) -> frozenset[int] | set[int]:
         """``R(t, s)`` for a compound task ``t`` (tabled)."""
         k = (t, s)
-        self.folds += 1
-        if not self.folds & 0x3F:
+        self.calls += 1
+        if not self.calls & 0x3F:
             self.check_clock()
         got = self.memo.get(k)
         if got is not None:
@@ -142,8 +133,7 @@ class Tables:
         if self.depth >= MAX_DEPTH:
             raise GiveUp
         self.limits.tick()
-        self.computed += 1
-        me = _Frame(self.depth)
+        me = _Frame(self.depth, self.depth)
         self.active[k] = me
         self.depth += 1
         found = me.found
@@ -240,7 +230,7 @@ def tabled_search(
     met on the way), UNSOLVABLE (no reachable class admits a renaming of the goal) or BOUNDED
     (some class does: nothing proven; the search stops there).
     """
-    from .search import _TO, Outcome, SearchResult
+    from .search import _TO, Outcome, SearchResult, _start
 
     rep = _TO(model, h)
     tables = Tables(model, rep.order, limits)
@@ -254,14 +244,10 @@ def tabled_search(
             + (goal_neg & s).bit_count()
         )
 
-    init_ops: list[Op] = []
-    root = rep.initial(model.init, init_ops)
-    if root is None:
-        return SearchResult(Outcome.UNSOLVABLE)
-    state, net = root
-    if not net:
-        ok = model.goal_holds(state)
-        return SearchResult(Outcome.SOLVED if ok else Outcome.UNSOLVABLE, init_ops)
+    start = _start(rep, model)
+    if isinstance(start, SearchResult):
+        return start
+    state, net, init_ops = start
 
     def node_key(s: int, n: tuple[int, ...]) -> object:
         return (s, n) if symmetry is None else symmetry.code(s, n)

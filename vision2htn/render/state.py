@@ -80,8 +80,7 @@ class World:
 
     def obj(self, name: str) -> str:
         """The problem's spelling of object ``name`` (any case)."""
-        entry = self.objects.get(_key(name))
-        return entry[0] if entry else name
+        return self._sem.spelling(name)
 
     def type_of(self, name: str) -> str:
         entry = self.objects.get(_key(name))
