@@ -246,20 +246,13 @@ class _Relation:
             index.setdefault(tuple(row[i] for i in positions), []).append(row)
         return True
 
-    def lookup(
-        self,
-        positions: tuple[int, ...],
-        values: tuple[int, ...],
-        clock: _Deadline | None = None,
-    ) -> list[tuple[int, ...]]:
+    def lookup(self, positions: tuple[int, ...], values: tuple[int, ...]) -> list[tuple[int, ...]]:
         if not positions:
             return self.rows
         index = self.indexes.get(positions)
         if index is None:
             index = {}
             for row in self.rows:
-                if clock is not None:
-                    clock.tick()  # an index over millions of rows takes seconds
                 index.setdefault(tuple(row[i] for i in positions), []).append(row)
             self.indexes[positions] = index
         return index.get(values, [])
@@ -472,7 +465,7 @@ class _Grounder:
                 return
             rel, positions, sources, binds, repeats = steps[depth]
             values = tuple(t[1] if t[0] == "c" else binding[t[1]] for t in sources)
-            for row in rel.lookup(positions, values, clock):
+            for row in rel.lookup(positions, values):
                 clock.tick()
                 ok = True
                 for k, vi in binds:

@@ -51,8 +51,8 @@ def plan(
 
     ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first and, on totally
     ordered models, tabled and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"`` or
-    ``"tabled"`` (totally ordered models only).  ``memory_mb`` bounds the peak resident memory of the process.  Never raises for
-    bad input: the status is ERROR with a message.
+    ``"tabled"`` (totally ordered models only).  ``memory_mb`` bounds the peak resident memory
+    of the process.  Never raises for bad input: the status is ERROR with a message.
 
     >>> import hddl
     >>> d = hddl.parse_domain('(define (domain d) (:task t) (:method m :parameters () :task (t) :subtasks ()))')
