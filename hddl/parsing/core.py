@@ -91,17 +91,35 @@ _LOCK = threading.RLock()
 _PARSER: tuple[Lark, Builder] | None = None
 
 
-def build_parser(tune: bool = True) -> tuple[Lark, Builder]:
-    """A new Lark parser with its transformer, tuned (:func:`_tune`) where that is safe."""
+#: how the process-wide parser was made: "cache", "built", "built-unstored", "built-nocache"
+PARSER_ORIGIN = ""
+
+
+def build_parser(tune: bool = True, *, cache: bool = True) -> tuple[Lark, Builder]:
+    """A new Lark parser with its transformer, tuned (:func:`_tune`) where that is safe.
+
+    With ``cache`` the built parser is read from (or stored in) the per-user cache of
+    :mod:`hddl.parsing.cache`; any trouble with the cache falls back to building.
+    """
+    global PARSER_ORIGIN
     builder = Builder()
-    lark = Lark(
-        grammar_text(),
-        parser="lalr",
-        lexer=TokenLexer,
-        transformer=builder,
-        start=START_RULES,
-        maybe_placeholders=False,
-    )
+    grammar = grammar_text()
+    options: dict[str, Any] = {
+        "parser": "lalr",
+        "lexer": TokenLexer,
+        "start": START_RULES,
+        "maybe_placeholders": False,
+    }
+
+    def build() -> Lark:
+        return Lark(grammar, transformer=builder, **options)
+
+    if cache:
+        from .cache import cached_lark
+
+        lark, PARSER_ORIGIN = cached_lark(grammar, options, builder, build)
+    else:
+        lark = build()
     if tune:
         _tune(lark)
     return lark, builder
