@@ -30,6 +30,7 @@ from ..diagnostics import Diagnostic, Report
 from ..runtime import paused_gc
 from ..source import UNSAFE, Source, Span, printable
 from . import fast
+from .driver import NoParse, driver_for
 from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
 from .transform import Builder, Section
 
@@ -358,6 +359,8 @@ class _Reader:
     use_fast: bool = True
     #: parse a clean domain/task file with one call of the `file` rule
     use_whole: bool = True
+    #: run Lark's table with :class:`hddl.parsing.driver.Driver` (Lark's own driver on errors)
+    use_driver: bool = True
     #: offset just after the last top-level form (comments after it are trailing)
     last_form_end: int = 0
     #: index of the token of the last syntax error (``hi`` of its block at the end of a form)
@@ -390,6 +393,15 @@ class _Reader:
         block = Block(toks, lo, hi, close, close_at, self._on_typo)
         context = self.form_context(lo)
         self.builder.context = context
+        if self.use_driver:
+            mark = len(self.diagnostics)
+            try:
+                return driver_for(self.lark).parse(block, start)
+            except NoParse:
+                # Lark's own driver says why (the state and expected tokens of its exception)
+                del self.diagnostics[mark:]
+                self.builder.context = context
+                block = Block(toks, lo, hi, close, close_at, self._on_typo)
         try:
             return self.lark.parse(block, start=start)  # type: ignore[arg-type]
         except UnexpectedToken as e:
@@ -590,8 +602,11 @@ class _Reader:
         block = Block(self.tokens, 0, end_index + 1, 0, 0, self._on_typo)
         self.builder.context = None
         try:
-            result: Any = self.lark.parse(block, start="file")  # type: ignore[arg-type]
-        except UnexpectedInput:
+            if self.use_driver:
+                result: Any = driver_for(self.lark).parse(block, "file")
+            else:
+                result = self.lark.parse(block, start="file")  # type: ignore[arg-type]
+        except (UnexpectedInput, NoParse):
             del self.diagnostics[keep:]
             return None
         _kind, children = result
@@ -1016,12 +1031,18 @@ def attach_comments(
 
 
 def parse_source(
-    source: Source, kind: str | None = None, *, use_fast: bool = True, use_whole: bool = True
+    source: Source,
+    kind: str | None = None,
+    *,
+    use_fast: bool = True,
+    use_whole: bool = True,
+    use_driver: bool = True,
 ) -> Parsed:
     """Parse a whole source; never raises on bad input.
 
     ``use_fast=False`` reads :objects/:init with the grammar too, ``use_whole=False`` parses a
-    clean domain form by form (both only to test that the shortcuts change nothing).
+    clean domain form by form, ``use_driver=False`` runs Lark's own LALR driver throughout (all
+    three only to test that the shortcuts change nothing).
     """
     lark, builder = lark_parser()
     diagnostics: list[Diagnostic] = _encoding_errors(source)
@@ -1030,7 +1051,7 @@ def parse_source(
         diagnostics.extend(_character_errors(source, tokens))
         with _LOCK:
             builder.begin(source, diagnostics)
-            reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast, use_whole)
+            reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast, use_whole, use_driver)
             node = reader.read(kind)
     report = Report(diagnostics, {source.path or "<string>": source})
     return Parsed(node, report, source)

@@ -61,17 +61,57 @@ def _make_spanner(source: Source) -> Callable[[int, int], Span]:
     path = source.path
     n = len(line_starts)
     mk = new_span
+    sf, sl, sc, sel, sec, ss, se = _SET
 
     def span(a: int, b: int) -> Span:
         la = bisect_right(line_starts, a)
         if la == n or b < line_starts[la]:
-            # the common case: the region ends on the line it starts on
+            # the common case: the region ends on the line it starts on (new_span, inlined)
             base = line_starts[la - 1]
-            return mk(path, la, a - base + 1, la, b - base + 1, a, b)
+            o: Span = _new(Span)
+            sf(o, path)
+            sl(o, la)
+            sc(o, a - base + 1)
+            sel(o, la)
+            sec(o, b - base + 1)
+            ss(o, a)
+            se(o, b)
+            return o
         lb = bisect_right(line_starts, b)
         return mk(path, la, a - line_starts[la - 1] + 1, lb, b - line_starts[lb - 1] + 1, a, b)
 
     return span
+
+
+def maker(cls: type) -> Callable[..., Any]:
+    """A constructor of the frozen, slotted AST class ``cls`` taking every field positionally,
+    in declaration order: the slots are written through their descriptors instead of the
+    dataclass ``__init__``'s ``object.__setattr__`` by name (about twice as fast; the parser
+    builds a node per atom and per argument).  Only for classes without ``__post_init__``; the
+    result is an ordinary instance, equal to ``cls(*values)``."""
+    import dataclasses
+
+    names = [f.name for f in dataclasses.fields(cls)]
+    if hasattr(cls, "__post_init__") or sorted(names) != sorted(getattr(cls, "__slots__", ())):
+        return cls  # pragma: no cover - not a plain frozen slotted dataclass: use it as is
+    scope: dict[str, Any] = {"_new": _new, "_cls": cls}
+    scope.update({f"_s{i}": cls.__dict__[n].__set__ for i, n in enumerate(names)})
+    args = ", ".join(f"a{i}" for i in range(len(names)))
+    body = "".join(f"    _s{i}(o, a{i})\n" for i in range(len(names)))
+    exec(f"def make({args}):\n    o = _new(_cls)\n{body}    return o\n", scope)
+    fn: Callable[..., Any] = scope["make"]
+    fn.__doc__ = f"{cls.__name__}({', '.join(names)}), built slot by slot"
+    return fn
+
+
+_Var = maker(A.Var)
+_Const = maker(A.Const)
+_Atom = maker(A.Atom)
+_Parameter = maker(A.Parameter)
+_Subtask = maker(A.Subtask)
+_Ordering = maker(A.Ordering)
+_Not = maker(A.Not)
+_And = maker(A.And)
 
 
 def _number(v: str) -> int | float:
@@ -106,17 +146,17 @@ class Builder(Transformer[Any, Any]):
 
     def _term(self, t: Tok) -> A.Term:
         if t.type == "VAR":
-            return A.Var(t.value, self.span(t.start_pos, t.end_pos))
-        return A.Const(t.value, self.span(t.start_pos, t.end_pos))
+            return _Var(t.value, self.span(t.start_pos, t.end_pos))  # type: ignore[no-any-return]
+        return _Const(t.value, self.span(t.start_pos, t.end_pos))  # type: ignore[no-any-return]
 
     def _terms(self, toks: list[Tok]) -> tuple[A.Term, ...]:
         span = self.span
-        return tuple(
-            A.Var(t.value, span(t.start_pos, t.end_pos))
+        return tuple([
+            _Var(t.value, span(t.start_pos, t.end_pos))
             if t.type == "VAR"
-            else A.Const(t.value, span(t.start_pos, t.end_pos))
+            else _Const(t.value, span(t.start_pos, t.end_pos))
             for t in toks
-        )
+        ])
 
     def _outer(self, c: list[Any]) -> Span:
         return self.span(c[0].start_pos, c[-1].end_pos)
@@ -139,7 +179,7 @@ class Builder(Transformer[Any, Any]):
     def var_group(self, c: list[Any]) -> list[A.Parameter]:
         ty = self._type(c[-1])
         span = self.span
-        return [A.Parameter(t.value, ty, span(t.start_pos, t.end_pos)) for t in c[:-2]]
+        return [_Parameter(t.value, ty, span(t.start_pos, t.end_pos)) for t in c[:-2]]
 
     name_group = var_group
 
@@ -150,7 +190,7 @@ class Builder(Transformer[Any, Any]):
             if type(x) is list:
                 out.extend(x)
             else:
-                out.append(A.Parameter(x.value, None, span(x.start_pos, x.end_pos)))
+                out.append(_Parameter(x.value, None, span(x.start_pos, x.end_pos)))
         return tuple(out)
 
     typed_names = typed_vars
@@ -158,7 +198,7 @@ class Builder(Transformer[Any, Any]):
     # ---------------------------------------------------------------- formulas
 
     def atom(self, c: list[Any]) -> A.Atom:
-        return A.Atom(c[1].value, self._terms(c[2:-1]), self._outer(c))
+        return _Atom(c[1].value, self._terms(c[2:-1]), self.span(c[0].start_pos, c[-1].end_pos))  # type: ignore[no-any-return]
 
     def fluent(self, c: list[Any]) -> A.FunctionTerm:
         return A.FunctionTerm(c[1].value, self._terms(c[2:-1]), self._outer(c))
@@ -167,13 +207,13 @@ class Builder(Transformer[Any, Any]):
         return A.And((), self._outer(c))
 
     def and_(self, c: list[Any]) -> A.And:
-        return A.And(tuple(c[2:-1]), self._outer(c))
+        return _And(tuple(c[2:-1]), self.span(c[0].start_pos, c[-1].end_pos))  # type: ignore[no-any-return]
 
     def or_(self, c: list[Any]) -> A.Or:
         return A.Or(tuple(c[2:-1]), self._outer(c))
 
     def not_(self, c: list[Any]) -> A.Not:
-        return A.Not(c[2], self._outer(c))
+        return _Not(c[2], self.span(c[0].start_pos, c[-1].end_pos))  # type: ignore[no-any-return]
 
     def imply(self, c: list[Any]) -> A.Imply:
         return A.Imply(c[2], c[3], self._outer(c))
@@ -386,16 +426,16 @@ class Builder(Transformer[Any, Any]):
         return _Items(c[2:-1], c[-1].end_pos)
 
     def subtask_plain(self, c: list[Any]) -> A.Subtask:
-        return A.Subtask(c[1].value, self._terms(c[2:-1]), None, self._outer(c))
+        return _Subtask(c[1].value, self._terms(c[2:-1]), None, self._outer(c))  # type: ignore[no-any-return]
 
     def subtask_named(self, c: list[Any]) -> A.Subtask:
-        return A.Subtask(c[3].value, self._terms(c[4:-2]), c[1].value, self._outer(c))
+        return _Subtask(c[3].value, self._terms(c[4:-2]), c[1].value, self._outer(c))  # type: ignore[no-any-return]
 
     def order_lt(self, c: list[Any]) -> A.Ordering:
-        return A.Ordering(c[2].value, c[3].value, self._outer(c))
+        return _Ordering(c[2].value, c[3].value, self._outer(c))  # type: ignore[no-any-return]
 
     def order_gt(self, c: list[Any]) -> A.Ordering:
-        return A.Ordering(c[3].value, c[2].value, self._outer(c))
+        return _Ordering(c[3].value, c[2].value, self._outer(c))  # type: ignore[no-any-return]
 
     # ---------------------------------------------------------------- sections of a file
 
