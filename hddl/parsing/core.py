@@ -12,11 +12,13 @@ yields the same nodes as the grammar (a test proves it) several times faster.
 from __future__ import annotations
 
 import difflib
+import gc
 import importlib.resources
 import re
 import threading
-from bisect import bisect_left
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
+from itertools import accumulate, compress, repeat
 from pathlib import Path
 from typing import Any, cast
 
@@ -47,6 +49,9 @@ TOP_LEVEL = {
     "tasks": (":task",),
 }
 _ALL_TOP = frozenset(k for ks in TOP_LEVEL.values() for k in ks)
+_DELTA = {"(": 1, ")": -1}
+#: tokens from which a parse moves its objects to the oldest GC generation (see parse_source)
+_BIG_INPUT = 50_000
 _ITEM_RULE = {"domain": "domain_item", "problem": "problem_item", "tasks": "tasks_item"}
 
 #: the deepest nesting of parentheses a top-level form may have (the form's own "(" is level 1).
@@ -367,6 +372,10 @@ class _Reader:
     last_error: int = -1
     #: start indices of the forms nested deeper than MAX_NESTING (reported, not parsed)
     too_deep: set[int] = field(default_factory=set)
+    #: the depth of parentheses after each token, and the indices of top-level keywords
+    #: that follow a '(' (made by the first scan_form)
+    _depth: list[int] | None = None
+    _tops: list[int] | None = None
 
     def span_of(self, k: int) -> Span:
         """The span of token ``k`` (the end of the text for ``k`` past the last token)."""
@@ -727,6 +736,26 @@ class _Reader:
         index of the first '(' deeper than :data:`MAX_NESTING` or -1)."""
         values = self.tokens.values
         n = len(values)
+        # the common case at C speed: the running depth of the whole file (made once), the
+        # closing ')' found by list.index; the token loop below only where a form is left
+        # open, nested too deep or unclosed
+        if self._depth is None:
+            self._depth = list(accumulate(map(_DELTA.get, values, repeat(0))))
+            lowered = map(str.lower, values)
+            self._tops = [k for k in compress(range(n), map(_ALL_TOP.__contains__, lowered))
+                          if k and values[k - 1] == "("]
+        running = self._depth
+        tops = self._tops
+        assert tops is not None
+        d0 = running[i - 1] if i else 0
+        try:
+            j = running.index(d0, i)
+        except ValueError:
+            j = -1
+        if j > i:
+            t = bisect_right(tops, i + 1)
+            if (t == len(tops) or tops[t] - 1 >= j) and max(running[i:j]) - d0 <= MAX_NESTING:
+                return j + 1, 0, "", -1
         depth = 0
         deep = -1
         j = i
@@ -1053,6 +1082,14 @@ def parse_source(
             builder.begin(source, diagnostics)
             reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast, use_whole, use_driver)
             node = reader.read(kind)
+        if len(tokens.values) >= _BIG_INPUT and gc.isenabled() is False:
+            # The AST of a big file is millions of young objects with no cycles: once the
+            # collector is back on, its first young-generation pass (and the next ones, as
+            # they age) would scan them all — 0.3 s on a 4 MB problem.  freeze() + unfreeze()
+            # moves every tracked object straight to the oldest generation in O(1) (and
+            # resets the young count), so they are only scanned by full collections.
+            gc.freeze()
+            gc.unfreeze()
     report = Report(diagnostics, {source.path or "<string>": source})
     return Parsed(node, report, source)
 

@@ -15,8 +15,8 @@ from __future__ import annotations
 from bisect import bisect_right
 from typing import TYPE_CHECKING, Any
 
-from .. import ast as A
-from .transform import Section, _make_spanner, new_span
+from ..source import Span
+from .transform import _SET, Section, _Atom, _Const, _make_spanner, _new, _Parameter, _Var, new_span
 
 if TYPE_CHECKING:  # pragma: no cover
     from .core import _Reader
@@ -58,8 +58,9 @@ def _init(reader: _Reader, i: int, j: int) -> Section | None:
     path = reader.source.path
     ls = reader.source._line_starts
     nls = len(ls)
-    mk = new_span
-    Atom, Const, Var = A.Atom, A.Const, A.Var
+    Atom, Const, Var = _Atom, _Const, _Var
+    snew = _new
+    sf, sl, sc, sel, sec, ss, se = _SET
     # the line of the current token, advanced as the tokens go (they are in text order)
     li = bisect_right(ls, starts[i])
     base = ls[li - 1]
@@ -94,17 +95,26 @@ def _init(reader: _Reader, i: int, j: int) -> Section | None:
                 break
             t = cache.get(v) or base_type(v)
             e = s + len(v)
+            # the span, as new_span builds it (inlined: this loop runs once per argument)
+            o = snew(Span)
+            sf(o, path)
+            sl(o, li)
+            sc(o, s - base + 1)
+            sel(o, li)
+            sec(o, e - base + 1)
+            ss(o, s)
+            se(o, e)
             if t in nameish:
-                args.append(Const(v, mk(path, li, s - base + 1, li, e - base + 1, s, e)))
+                args.append(Const(v, o))
             elif t == "VAR":
-                args.append(Var(v, mk(path, li, s - base + 1, li, e - base + 1, s, e)))
+                args.append(Var(v, o))
             else:
                 return None
             m += 1
         else:
             return None
         e = starts[m] + 1
-        atoms.append(Atom(p, tuple(args), mk(path, l0, c0, li, e - base + 1, s0, e)))
+        atoms.append(Atom(p, tuple(args), new_span(path, l0, c0, li, e - base + 1, s0, e)))
         k = m + 1
     span = _make_spanner(reader.source)
     s0 = starts[i]
@@ -125,7 +135,7 @@ def _objects(reader: _Reader, i: int, j: int) -> Section | None:
     base = lexer.base_type
     cache = lexer.type_cache
     span = _make_spanner(reader.source)
-    Parameter = A.Parameter
+    Parameter = _Parameter
     out: list[Any] = []
     pending: list[int] = []
     k = i + 2
