@@ -34,6 +34,7 @@ from ..source import UNSAFE, Source, Span, printable
 from . import fast
 from .driver import NoParse, driver_for
 from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
+from .recovery import recover_declaration
 from .transform import Builder, Section
 
 __all__ = ["Parsed", "grammar_text", "lark_parser", "parse_source"]
@@ -376,6 +377,8 @@ class _Reader:
     #: that follow a '(' (made by the first scan_form)
     _depth: list[int] | None = None
     _tops: list[int] | None = None
+    #: the H003 of each form closed where the next top-level form starts, by its start index
+    left_open: dict[int, Diagnostic] = field(default_factory=dict)
 
     def span_of(self, k: int) -> Span:
         """The span of token ``k`` (the end of the text for ``k`` past the last token)."""
@@ -701,6 +704,7 @@ class _Reader:
                         self.span_of(j),
                         hint=f"add {close} ')' before this form",
                     )
+                    self.left_open[i] = self.diagnostics[-1]
             forms.append((i, j, close))
             i = j
         if early_close is not None:
@@ -782,6 +786,8 @@ class _Reader:
         result = self.parse_block(i, j, rule, close)
         if result is None:
             result = self.recover_parameters(i, j, rule, close)
+        if result is None:
+            result = recover_declaration(self, i, j, rule, close)
         if result is None:
             return None
         if isinstance(result, Section):

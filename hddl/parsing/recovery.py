@@ -1,0 +1,231 @@
+"""Keeping a declaration whose body has a syntax error, so one mistake gives one diagnostic.
+
+When a ``(:task``, ``(:action`` or ``(:method`` form does not parse, the error is reported (by
+:mod:`hddl.parsing.core`, unchanged) and the form is repaired on a copy of its tokens to keep
+the declaration — its name, parameters and every part that can be read — instead of dropping
+it, which made every use of the name a false "not declared" (H115, H116) and its methods or
+actions "unused" (H601, H602) beside the one real mistake.
+
+The repairs, tried in this order at the token where the parser stopped, the first that makes
+the whole form parse being kept:
+
+1. a ``)`` inserted before it, when the form is short of ``)`` (it was closed where the next
+   top-level form starts): the one diagnostic then says which ``(`` is not closed, and replaces
+   both the parser's message and the form's "missing ')'" (H003);
+2. the token left out (a stray word: ``banana``, an ``?x`` too many);
+3. the ``(`` left out with its ``)`` (a list wrapped once too often: ``((drop ?p))``);
+4. the enclosing ``(`` left out with its ``)``;
+5. the enclosing group left out (``(t1 t2)`` in an ordering) — with its keyword when it is a
+   whole part (``:ordering``), never the declaration itself.
+
+If none makes the form parse, the one that gets furthest is taken and the next error is
+repaired the same way, for at most :data:`MAX_ROUNDS` rounds.  Repairs 1–4 (which lose
+nothing but the offending tokens) are searched first, and 5 only when they cannot make the
+form parse; when nothing can, the declaration is dropped as before.  The re-parses use :class:`~hddl.parsing.driver.Driver` (the same automaton as
+Lark's driver) and report nothing: the diagnostic of the first error is the only one.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from .. import codes
+from .driver import NoParse, driver_for
+from .lexer import Block, Tokens
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .core import _Reader
+
+__all__ = ["MAX_ROUNDS", "recover_declaration"]
+
+#: repairs after one another (each after the furthest-reaching repair of the round before)
+MAX_ROUNDS = 3
+_DECLARATIONS = (":task", ":action", ":method")
+
+
+class _Attempt:
+    """A repaired token sequence: original token indices, ``~k`` for a ')' inserted before
+    token ``k``; and how many synthetic ')' still close the form."""
+
+    __slots__ = ("close", "inserted_at_error", "seq")
+
+    def __init__(self, seq: list[int], close: int, inserted_at_error: bool = False) -> None:
+        self.seq = seq
+        self.close = close
+        self.inserted_at_error = inserted_at_error
+
+
+def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> Any:
+    """The declaration of the form at tokens ``i..j`` repaired as the module says, or None."""
+    v = r.tokens.values
+    if j - i < 4 or v[i] != "(" or v[i + 1].lower() not in _DECLARATIONS:
+        return None
+    k = r.last_error
+    if not (i + 2 < k < j):
+        return None  # at the name (nothing to keep under it) or at the end of the form
+    error = r.diagnostics[-1] if r.diagnostics else None
+    # what the repairs of 1-4 can do (they keep every part) before what needs 5
+    for drop_groups in (False, True):
+        result = _search(r, i, j, k, rule, close, error, drop_groups)
+        if result is not None:
+            return result
+    return None
+
+
+def _search(r: _Reader, i: int, j: int, k: int, rule: str, close: int, error: Any,
+            drop_groups: bool) -> Any:
+    current = _Attempt(list(range(i, j)), close)
+    at = k - i
+    for _ in range(MAX_ROUNDS):
+        best: tuple[int, _Attempt] | None = None
+        for candidate in _repairs(r, current, at, first=current.seq[at] == k, drop_groups=drop_groups):
+            result, stop = _parse(r, i, j, rule, candidate)
+            if stop < 0:
+                _report(r, i, k, error, candidate)
+                return result
+            reach = _original(candidate, stop)
+            if reach > _original(current, at) and (best is None or reach > best[0]):
+                best = (stop, candidate)
+        if best is None:
+            return None
+        at, current = best
+    return None
+
+
+def _original(a: _Attempt, pos: int) -> int:
+    """The original index of position ``pos`` of an attempt (the end of the form past it)."""
+    if pos >= len(a.seq):
+        return a.seq[-1] + 1 if a.seq else 0
+    x = a.seq[pos]
+    return x if x >= 0 else ~x
+
+
+def _value(v: list[str], x: int) -> str:
+    return v[x] if x >= 0 else ")"
+
+
+def _repairs(r: _Reader, a: _Attempt, at: int, *, first: bool, drop_groups: bool) -> list[_Attempt]:
+    v = r.tokens.values
+    seq = a.seq
+    if at >= len(seq):
+        return []
+    out: list[_Attempt] = []
+    here = _value(v, seq[at])
+    if a.close > 0 and seq[at] >= 0:
+        out.append(_Attempt([*seq[:at], ~seq[at], *seq[at:]], a.close - 1, first))
+    if here not in ("(", ")"):
+        out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close))
+    if here == "(":
+        m = _match(v, seq, at)
+        if m is not None:
+            out.append(_Attempt([x for p, x in enumerate(seq) if p not in (at, m)], a.close))
+    g = _enclosing(v, seq, at)
+    if g is not None and g > 0:
+        m = _match(v, seq, g)
+        if m is not None:
+            out.append(_Attempt([x for p, x in enumerate(seq) if p not in (g, m)], a.close))
+            if not drop_groups:
+                return out
+            lo = g
+            if _depth_at(v, seq, g) == 1 and g > 0 and _value(v, seq[g - 1])[:1] == ":":
+                lo = g - 1  # the whole part: its keyword too
+            out.append(_Attempt(seq[:lo] + seq[m + 1 :], a.close))
+    return out
+
+
+def _match(v: list[str], seq: list[int], p: int) -> int | None:
+    """The position of the ')' closing the '(' at position ``p``."""
+    depth = 0
+    for q in range(p, len(seq)):
+        w = _value(v, seq[q])
+        if w == "(":
+            depth += 1
+        elif w == ")":
+            depth -= 1
+            if depth == 0:
+                return q
+    return None
+
+
+def _enclosing(v: list[str], seq: list[int], p: int) -> int | None:
+    """The position of the innermost '(' still open at position ``p``."""
+    stack: list[int] = []
+    for q in range(p):
+        w = _value(v, seq[q])
+        if w == "(":
+            stack.append(q)
+        elif w == ")" and stack:
+            stack.pop()
+    return stack[-1] if stack else None
+
+
+def _depth_at(v: list[str], seq: list[int], p: int) -> int:
+    """How many '(' are open just before position ``p`` (1: directly in the declaration)."""
+    depth = 0
+    for q in range(p):
+        w = _value(v, seq[q])
+        if w == "(":
+            depth += 1
+        elif w == ")":
+            depth -= 1
+    return depth
+
+
+def _parse(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> tuple[Any, int]:
+    """(the value, -1) when the attempt parses, else (None, the position it stops at)."""
+    v = r.tokens.values
+    starts = r.tokens.starts
+    values: list[str] = []
+    offsets: list[int] = []
+    for x in a.seq:
+        if x >= 0:
+            values.append(v[x])
+            offsets.append(starts[x])
+        else:
+            # an inserted ')' ends where the token before it ends, so the node it closes
+            # spans exactly the text that was written
+            prev = ~x - 1
+            values.append(")")
+            offsets.append(starts[prev] + len(v[prev]) - 1)
+    sub = Tokens(values, offsets, [])
+    close_at = starts[j - 1] + len(v[j - 1])
+    mark = len(r.diagnostics)
+    r.builder.context = r.form_context(i)
+    try:
+        return driver_for(r.lark).parse(Block(sub, 0, len(values), a.close, close_at), rule), -1
+    except NoParse as e:
+        del r.diagnostics[mark:]
+        return None, int(e.args[0])
+    except Exception:  # a callback that cannot take what a repair produced: not this repair
+        del r.diagnostics[mark:]
+        return None, -2
+
+
+def _report(r: _Reader, i: int, k: int, error: Any, a: _Attempt) -> None:
+    """One diagnostic for a missing ')': it replaces the parser's message at ``k`` and, when
+    no other ')' is missing, the form's H003."""
+    idx = next((n for n, d in enumerate(r.diagnostics) if d is error), -1)
+    if not a.inserted_at_error or idx < 0:
+        return
+    v = r.tokens.values
+    seq = a.seq
+    pos = seq.index(~k)
+    g = _enclosing(v, seq, pos)
+    if g is None:
+        return
+    opened = r.span_of(seq[g])
+    head = _value(v, seq[g + 1]) if g + 1 < len(seq) else ""
+    what = f"({head}" if head not in ("(", ")") else "("
+    found = v[k]
+    replacement = codes.make(
+        "H003",
+        f"missing ')' to close {what} opened at line {opened.line}, column {opened.column}, "
+        f"before '{found}'",
+        error.span,
+        hint=f"add ')' before '{found}'",
+        context=error.context,
+    )
+    r.diagnostics[idx] = replacement
+    scan = r.left_open.get(i)
+    if a.close == 0 and scan is not None:
+        r.diagnostics[:] = [d for d in r.diagnostics if d is not scan]
