@@ -9,6 +9,7 @@ import pytest
 
 import hddl
 from conftest import require_transcripts
+from hddl import ast as A
 from hddl.parsing import load
 
 DOMAIN = """\
@@ -79,15 +80,21 @@ def _findings(text: str) -> list[tuple[str, int, int, str]]:
     ]
 
 
-def _decl(domain: hddl.Domain, name: str) -> object:
+def _decl(domain: object, name: str) -> A.Task | A.Method | A.Action:
+    assert isinstance(domain, A.Domain)
     for d in (*domain.tasks, *domain.methods, *domain.actions):
         if d.name == name:
             return d
     raise AssertionError(f"{name} was dropped")
 
 
-CLEAN = load(DOMAIN).node
-assert isinstance(CLEAN, hddl.Domain)
+def _names(domain: A.Domain) -> list[str]:
+    return [x.name for x in (*domain.tasks, *domain.methods, *domain.actions)]
+
+
+_clean = load(DOMAIN).node
+assert isinstance(_clean, A.Domain)
+CLEAN: A.Domain = _clean
 
 
 def test_the_clean_domain_has_no_findings() -> None:
@@ -152,22 +159,21 @@ def test_one_mistake_one_diagnostic(name: str) -> None:
     for (_, _, _, message), (_, _, _, words) in zip(got, expected, strict=True):
         assert words in message, message
     node = load(text).node
-    assert isinstance(node, hddl.Domain)
+    assert isinstance(node, A.Domain)
     # every declaration is there, and all but the broken one exactly as written
-    names = lambda d: [x.name for x in (*d.tasks, *d.methods, *d.actions)]  # noqa: E731
-    assert names(node) == names(CLEAN)
-    for other in names(CLEAN):
+    assert _names(node) == _names(CLEAN)
+    for other in _names(CLEAN):
         if other != kept:
             assert _decl(node, other) == _decl(CLEAN, other), other
     recovered, clean = _decl(node, kept), _decl(CLEAN, kept)
     if change is None:
         assert recovered == clean
     elif change == "ordering":
-        assert isinstance(recovered, hddl.Method) and isinstance(clean, hddl.Method)
+        assert isinstance(recovered, A.Method) and isinstance(clean, A.Method)
         assert [(o.before, o.after) for o in recovered.network.ordering] == [("t1", "t2"), ("t2", "t3")]
         assert recovered.network.subtasks == clean.network.subtasks
     else:  # the subtask is kept without its (missing) id
-        assert isinstance(recovered, hddl.Method)
+        assert isinstance(recovered, A.Method)
         [st] = recovered.network.subtasks
         assert (st.task, st.id) == ("drive", None)
 
@@ -175,9 +181,11 @@ def test_one_mistake_one_diagnostic(name: str) -> None:
 def test_spans_of_a_recovered_declaration_are_the_written_text() -> None:
     text = _edit("(at ?p ?l))\n    :effect (and (not (at ?p ?l))", "(at ?p ?l)\n    :effect (and (not (at ?p ?l))")
     node = load(text).node
-    assert isinstance(node, hddl.Domain)
-    pre = _decl(node, "pick-up").precondition  # type: ignore[attr-defined]
-    assert pre.span is not None
+    assert isinstance(node, A.Domain)
+    action = _decl(node, "pick-up")
+    assert isinstance(action, A.Action)
+    pre = action.precondition
+    assert pre is not None and pre.span is not None
     # the (and ...) the ')' was inserted into ends where its last atom ends
     assert text[pre.span.start : pre.span.end] == "(and (at ?t ?l) (at ?p ?l)"
 
@@ -185,10 +193,11 @@ def test_spans_of_a_recovered_declaration_are_the_written_text() -> None:
 def test_two_mistakes_in_one_declaration_give_two_diagnostics_and_keep_it() -> None:
     text = _edit("(and (not (at ?p ?l)) (in ?p ?t)))", "(and (not (at ?p ?l)) banana (in ?p ?t) apple))")
     got = _findings(text)
-    # the first is reported; the rest of the declaration is kept, so nothing cascades
-    assert [c for c, *_ in got] == ["H001"]
+    # each is reported; the rest of the declaration is kept, so nothing cascades
+    assert [(c, ln, col) for c, ln, col, _ in got] == [("H001", 43, 35), ("H001", 43, 53)], got
+    assert "unexpected name 'banana'" in got[0][3] and "unexpected name 'apple'" in got[1][3]
     node = load(text).node
-    assert isinstance(node, hddl.Domain)
+    assert isinstance(node, A.Domain)
     assert _decl(node, "pick-up") == _decl(CLEAN, "pick-up")
 
 
@@ -196,7 +205,7 @@ def test_a_declaration_broken_beyond_repair_is_dropped_as_before() -> None:
     text = _edit("(:action drop\n", "(:action drop ) ( ) ( (\n")
     parsed = load(text)
     assert parsed.report.errors
-    assert isinstance(parsed.node, hddl.Domain)
+    assert isinstance(parsed.node, A.Domain)
 
 
 def test_transcript_case_syntax_missing_paren() -> None:

@@ -13,16 +13,17 @@ the whole form parse being kept:
    top-level form starts): the one diagnostic then says which ``(`` is not closed, and replaces
    both the parser's message and the form's "missing ')'" (H003);
 2. the token left out (a stray word: ``banana``, an ``?x`` too many);
-3. the ``(`` left out with its ``)`` (a list wrapped once too often: ``((drop ?p))``);
-4. the enclosing ``(`` left out with its ``)``;
-5. the enclosing group left out (``(t1 t2)`` in an ordering) — with its keyword when it is a
-   whole part (``:ordering``), never the declaration itself.
+3. the ``(`` left out with its ``)`` where a group is wrapped once too often (``((drop ?p))``);
+4. the enclosing group left out: an element of a list (``(t1 t2)`` in an ordering) or, as a
+   last resort, a whole part with its keyword (``:effect (or ...)``) — never the declaration.
 
 If none makes the form parse, the one that gets furthest is taken and the next error is
-repaired the same way, for at most :data:`MAX_ROUNDS` rounds.  Repairs 1–4 (which lose
-nothing but the offending tokens) are searched first, and 5 only when they cannot make the
-form parse; when nothing can, the declaration is dropped as before.  The re-parses use :class:`~hddl.parsing.driver.Driver` (the same automaton as
-Lark's driver) and report nothing: the diagnostic of the first error is the only one.
+repaired the same way, for at most :data:`MAX_ROUNDS` rounds.  A single repair is preferred
+to several, repairs 1–3 (which lose nothing but the offending tokens) to 4, and dropping an
+element to dropping a part; when nothing
+makes the form parse, the declaration is dropped as before.  The re-parses use :class:`~hddl.parsing.driver.Driver` (the same automaton as
+Lark's driver) and report nothing; when the declaration is kept, each further mistake that a
+round got past is reported as a syntax error of its own (one diagnostic per mistake).
 """
 
 from __future__ import annotations
@@ -64,24 +65,30 @@ def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> An
     if not (i + 2 < k < j):
         return None  # at the name (nothing to keep under it) or at the end of the form
     error = r.diagnostics[-1] if r.diagnostics else None
-    # what the repairs of 1-4 can do (they keep every part) before what needs 5
-    for drop_groups in (False, True):
-        result = _search(r, i, j, k, rule, close, error, drop_groups)
+    # one repair before several (each round reports a mistake of its own), and the repairs
+    # of 1-3 (they keep every part) before those of 4
+    # (drop_groups: 0 none, 1 an element of a list, 2 a whole part with its keyword too)
+    for rounds, drop_groups in ((1, 0), (1, 1), (MAX_ROUNDS, 0), (MAX_ROUNDS, 2)):
+        result = _search(r, i, j, k, rule, close, error, drop_groups, rounds)
         if result is not None:
             return result
     return None
 
 
 def _search(r: _Reader, i: int, j: int, k: int, rule: str, close: int, error: Any,
-            drop_groups: bool) -> Any:
+            drop_groups: int, rounds: int) -> Any:
     current = _Attempt(list(range(i, j)), close)
     at = k - i
-    for _ in range(MAX_ROUNDS):
+    #: the attempts that got further, each stopping at a mistake of its own
+    further: list[_Attempt] = []
+    for _ in range(rounds):
         best: tuple[int, _Attempt] | None = None
         for candidate in _repairs(r, current, at, first=current.seq[at] == k, drop_groups=drop_groups):
             result, stop = _parse(r, i, j, rule, candidate)
             if stop < 0:
                 _report(r, i, k, error, candidate)
+                for a in further:
+                    _report_next(r, i, j, rule, a)
                 return result
             reach = _original(candidate, stop)
             if reach > _original(current, at) and (best is None or reach > best[0]):
@@ -89,7 +96,31 @@ def _search(r: _Reader, i: int, j: int, k: int, rule: str, close: int, error: An
         if best is None:
             return None
         at, current = best
+        further.append(current)
     return None
+
+
+def _report_next(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> None:
+    """The diagnostic of the next mistake, where attempt ``a`` stops: Lark's driver parses it
+    (for its parser state and expected tokens) and the reader words it as any syntax error."""
+    from lark.exceptions import UnexpectedToken
+
+    sub = _tokens(r, a)
+    v, starts = r.tokens.values, r.tokens.starts
+    close_at = starts[j - 1] + len(v[j - 1])
+    mark = len(r.diagnostics)
+    context = r.form_context(i)
+    r.builder.context = context
+    try:
+        r.lark.parse(Block(sub, 0, len(sub.values), a.close, close_at), start=rule)  # type: ignore[arg-type]
+    except UnexpectedToken as e:
+        del r.diagnostics[mark:]
+        r.syntax_error(e, Block(r.tokens, i, j, a.close, close_at), rule, context)
+        return
+    except Exception:  # pragma: no cover - the driver stopped here, so Lark's does too
+        del r.diagnostics[mark:]
+        return
+    del r.diagnostics[mark:]  # pragma: no cover
 
 
 def _original(a: _Attempt, pos: int) -> int:
@@ -104,7 +135,7 @@ def _value(v: list[str], x: int) -> str:
     return v[x] if x >= 0 else ")"
 
 
-def _repairs(r: _Reader, a: _Attempt, at: int, *, first: bool, drop_groups: bool) -> list[_Attempt]:
+def _repairs(r: _Reader, a: _Attempt, at: int, *, first: bool, drop_groups: int) -> list[_Attempt]:
     v = r.tokens.values
     seq = a.seq
     if at >= len(seq):
@@ -115,20 +146,24 @@ def _repairs(r: _Reader, a: _Attempt, at: int, *, first: bool, drop_groups: bool
         out.append(_Attempt([*seq[:at], ~seq[at], *seq[at:]], a.close - 1, first))
     if here not in ("(", ")"):
         out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close))
-    if here == "(":
+    if here == "(" and at > 0 and _value(v, seq[at - 1]) == "(":
         m = _match(v, seq, at)
-        if m is not None:
+        if m is not None and m + 1 < len(seq) and _value(v, seq[m + 1]) == ")":
+            # `((x ...))`: one pair too many (only then: unwrapping `(p ?x)` inside a list
+            # would spill its words into the list around it)
             out.append(_Attempt([x for p, x in enumerate(seq) if p not in (at, m)], a.close))
     g = _enclosing(v, seq, at)
     if g is not None and g > 0:
         m = _match(v, seq, g)
         if m is not None:
-            out.append(_Attempt([x for p, x in enumerate(seq) if p not in (g, m)], a.close))
             if not drop_groups:
                 return out
             lo = g
-            if _depth_at(v, seq, g) == 1 and g > 0 and _value(v, seq[g - 1])[:1] == ":":
-                lo = g - 1  # the whole part: its keyword too
+            if _depth_at(v, seq, g) == 1:
+                if drop_groups < 2:
+                    return out
+                if _value(v, seq[g - 1])[:1] == ":":
+                    lo = g - 1  # the whole part: its keyword too
             out.append(_Attempt(seq[:lo] + seq[m + 1 :], a.close))
     return out
 
@@ -173,6 +208,22 @@ def _depth_at(v: list[str], seq: list[int], p: int) -> int:
 
 def _parse(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> tuple[Any, int]:
     """(the value, -1) when the attempt parses, else (None, the position it stops at)."""
+    sub = _tokens(r, a)
+    v, starts = r.tokens.values, r.tokens.starts
+    close_at = starts[j - 1] + len(v[j - 1])
+    mark = len(r.diagnostics)
+    r.builder.context = r.form_context(i)
+    try:
+        return driver_for(r.lark).parse(Block(sub, 0, len(sub.values), a.close, close_at), rule), -1
+    except NoParse as e:
+        del r.diagnostics[mark:]
+        return None, int(e.args[0])
+    except Exception:  # a callback that cannot take what a repair produced: not this repair
+        del r.diagnostics[mark:]
+        return None, -2
+
+
+def _tokens(r: _Reader, a: _Attempt) -> Tokens:
     v = r.tokens.values
     starts = r.tokens.starts
     values: list[str] = []
@@ -187,18 +238,7 @@ def _parse(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> tuple[Any, int
             prev = ~x - 1
             values.append(")")
             offsets.append(starts[prev] + len(v[prev]) - 1)
-    sub = Tokens(values, offsets, [])
-    close_at = starts[j - 1] + len(v[j - 1])
-    mark = len(r.diagnostics)
-    r.builder.context = r.form_context(i)
-    try:
-        return driver_for(r.lark).parse(Block(sub, 0, len(values), a.close, close_at), rule), -1
-    except NoParse as e:
-        del r.diagnostics[mark:]
-        return None, int(e.args[0])
-    except Exception:  # a callback that cannot take what a repair produced: not this repair
-        del r.diagnostics[mark:]
-        return None, -2
+    return Tokens(values, offsets, [])
 
 
 def _report(r: _Reader, i: int, k: int, error: Any, a: _Attempt) -> None:
