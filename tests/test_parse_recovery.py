@@ -82,14 +82,16 @@ def _findings(text: str) -> list[tuple[str, int, int, str]]:
 
 def _decl(domain: object, name: str) -> A.Task | A.Method | A.Action:
     assert isinstance(domain, A.Domain)
-    for d in (*domain.tasks, *domain.methods, *domain.actions):
+    decls: list[A.Task | A.Method | A.Action] = [*domain.tasks, *domain.methods, *domain.actions]
+    for d in decls:
         if d.name == name:
             return d
     raise AssertionError(f"{name} was dropped")
 
 
 def _names(domain: A.Domain) -> list[str]:
-    return [x.name for x in (*domain.tasks, *domain.methods, *domain.actions)]
+    decls: list[A.Task | A.Method | A.Action] = [*domain.tasks, *domain.methods, *domain.actions]
+    return [x.name for x in decls]
 
 
 _clean = load(DOMAIN).node
