@@ -63,7 +63,10 @@ def corpus(root: Path, every: int) -> tuple[int, float, float, list[tuple[str, f
     pairs = _pairs()[::every]
     parse_total = val_total = 0.0
     worst: list[tuple[str, float, float]] = []
+    global CORPUS_BYTES, CORPUS_CPU
+    cpu0 = time.process_time()
     for d, p in pairs:
+        CORPUS_BYTES += (root / d).stat().st_size + ((root / p).stat().st_size if p else 0)
         t0 = time.perf_counter()
         dom = load(root / d, kind="domain").node
         prob = load(root / p, kind="problem").node if p else None
@@ -75,8 +78,14 @@ def corpus(root: Path, every: int) -> tuple[int, float, float, list[tuple[str, f
         parse_total += t1 - t0
         val_total += t2 - t1
         worst.append((p or d, t1 - t0, t2 - t1))
+    CORPUS_CPU = time.process_time() - cpu0
     worst.sort(key=lambda x: -x[2])
     return len(pairs), parse_total, val_total, worst[:5]
+
+
+#: bytes read (domain + problem of every pair) and CPU seconds of the corpus loop
+CORPUS_BYTES = 0
+CORPUS_CPU = 0.0
 
 
 def main() -> None:
@@ -92,6 +101,9 @@ def main() -> None:
     n, pt, vt, worst = corpus(root, args.every)
     print()
     print(f"IPC 2020: {n} pairs, parse {pt:.1f} s, validate {vt:.1f} s, validation/parse = {vt / pt:.0%}")
+    mb = CORPUS_BYTES / 1e6
+    print(f"  as hddl check (parse + validate): {mb:.1f} MB in {pt + vt:.1f} s wall = {mb / (pt + vt):.2f} MB/s, "
+          f"{CORPUS_CPU:.1f} s CPU = {mb / CORPUS_CPU:.2f} MB/s (load average {os.getloadavg()[0]:.1f})")
     for name, p, v in worst:
         print(f"  slowest validation: {name}: parse {p:.2f} s, validate {v:.2f} s")
 
