@@ -6,6 +6,8 @@ kept — name, parameters and what can be read — so no false "not declared" (H
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import hddl
 from conftest import require_transcripts
@@ -215,3 +217,42 @@ def test_transcript_case_syntax_missing_paren() -> None:
     report = hddl.validate(case / "domain.hddl", case / "problem.hddl")
     assert [(d.code, d.span.line if d.span else 0) for d in report.errors] == [("H003", 46)]
     assert not report.warnings
+
+
+_TOKENS = __import__("re").findall(r"[()]|[^\s()]+", DOMAIN)
+_JUNK = ["banana", "(", ")", "?z", ":effect", "and", "(p)", "-", "<"]
+#: where each declaration's form starts among the tokens
+_HEADS = {
+    _TOKENS[k + 2]: k
+    for k in range(len(_TOKENS) - 2)
+    if _TOKENS[k] == "(" and _TOKENS[k + 1] in (":task", ":action", ":method")
+}
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, len(_TOKENS) - 1), st.sampled_from(["delete", *_JUNK]))
+def test_any_one_token_mistake_is_located_and_never_crashes(at: int, what: str) -> None:
+    toks = list(_TOKENS)
+    if what == "delete":
+        del toks[at]
+    else:
+        toks.insert(at, what)
+    text = " ".join(toks)
+    parsed = load(text)
+    for d in parsed.report:
+        assert d.span is not None and d.span.line >= 1 and d.span.column >= 1, d
+    report = hddl.validate(text)
+    assert "H999" not in report.codes(), report.to_text()
+    node = parsed.node
+    if parsed.report.ok or not isinstance(node, A.Domain):
+        return
+    # a word too many, or a keyword left out, in a body never costs the declaration (a name
+    # or a parenthesis left out may: then the text no longer says what was meant)
+    if what == "delete" and not _TOKENS[at].startswith(":") and _TOKENS[at] != "and":
+        return
+    if what in ("(", ")", "(p)"):
+        return
+    kept = set(_names(node))
+    for name, start in _HEADS.items():
+        if not (start <= at <= start + 2):
+            assert name in kept, (name, parsed.report.to_text())

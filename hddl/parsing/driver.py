@@ -32,7 +32,8 @@ __all__ = ["Driver", "NoParse", "driver_for"]
 
 
 class NoParse(Exception):
-    """The block does not parse (the caller asks Lark's driver why)."""
+    """The block does not parse (the caller asks Lark's driver why): ``args`` are the index of
+    the token without an action and the state stack there."""
 
 
 #: token types whose type never depends on the parser state (see lexer._FIXED)
@@ -83,6 +84,30 @@ class Driver:
         #: word -> symbol id of its base type (names repeat a lot)
         self.word_ids: dict[str, int] = {}
 
+    def expected(self, stack: list[int]) -> set[str]:
+        """The terminals that can be shifted with the state stack ``stack`` (without the end):
+        each is run through the reductions it triggers, as Lark's ``accepts()`` does, since a
+        merged LALR state lists more than its context allows."""
+        act, rules, names = self.act, self.rules, self.names
+        out: set[str] = set()
+        for t in act[stack[-1]]:
+            name = names[t]
+            if not name.isupper() or name == "$END":
+                continue
+            st = list(stack)
+            for _ in range(10_000):
+                code = act[st[-1]].get(t)
+                if code is None:
+                    break
+                if code >= 0:
+                    out.add(name)
+                    break
+                size, _cb, nt = rules[~code]
+                if size:
+                    del st[-size:]
+                st.append(act[st[-1]][nt])
+        return out
+
     def _word_id(self, v: str) -> int:
         i = self.word_ids.get(v)
         if i is None:
@@ -131,7 +156,7 @@ class Driver:
             while True:
                 code = row.get(tid)
                 if code is None:
-                    raise NoParse(k)
+                    raise NoParse(k, sstack)
                 if code >= 0:
                     push_s(code)
                     push_v(tok)
@@ -164,7 +189,7 @@ class Driver:
             while True:
                 code = row.get(rpar)
                 if code is None:
-                    raise NoParse(hi)
+                    raise NoParse(hi, sstack)
                 if code >= 0:
                     push_s(code)
                     push_v(tok)
@@ -192,7 +217,7 @@ class Driver:
         while True:
             code = act[state].get(end)
             if code is None or code >= 0:
-                raise NoParse(hi)
+                raise NoParse(hi, sstack)
             size, cb, nt = rules[~code]
             if cb is None:
                 del sstack[-1]

@@ -11,8 +11,11 @@ the whole form parse being kept:
 
 1. a ``)`` inserted before it, when the form is short of ``)`` (it was closed where the next
    top-level form starts): the one diagnostic then says which ``(`` is not closed, and replaces
-   both the parser's message and the form's "missing ')'" (H003);
-2. the token left out (a stray word: ``banana``, an ``?x`` too many);
+   both the parser's message and the form's "missing ')'" (H003); or a keyword inserted when
+   it is the only one accepted there that makes the form parse (a method's ``:task``, a task's
+   ``:parameters`` left out);
+2. the token left out (a stray word: ``banana``, an ``?x`` too many), or the word before it
+   (a keyword with nothing after it);
 3. the ``(`` left out with its ``)`` where a group is wrapped once too often (``((drop ?p))``);
 4. the enclosing group left out: an element of a list (``(t1 t2)`` in an ordering) or, as a
    last resort, a whole part with its keyword (``:effect (or ...)``) — never the declaration.
@@ -23,7 +26,8 @@ to several, repairs 1–3 (which lose nothing but the offending tokens) to 4, an
 element to dropping a part; when nothing
 makes the form parse, the declaration is dropped as before.  The re-parses use :class:`~hddl.parsing.driver.Driver` (the same automaton as
 Lark's driver) and report nothing; when the declaration is kept, each further mistake that a
-round got past is reported as a syntax error of its own (one diagnostic per mistake).
+round got past is reported as a syntax error of its own (one diagnostic per mistake), unless it
+is the token right after the one repaired before (the same mistake seen again).
 """
 
 from __future__ import annotations
@@ -39,21 +43,27 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["MAX_ROUNDS", "recover_declaration"]
 
+#: a token of a repaired sequence: an original index, or (word, index it is inserted before)
+Item = int | tuple[str, int]
+
 #: repairs after one another (each after the furthest-reaching repair of the round before)
 MAX_ROUNDS = 3
 _DECLARATIONS = (":task", ":action", ":method")
 
 
 class _Attempt:
-    """A repaired token sequence: original token indices, ``~k`` for a ')' inserted before
-    token ``k``; and how many synthetic ')' still close the form."""
+    """A repaired token sequence: original token indices, ``(word, k)`` for a word inserted
+    before token ``k``; and how many synthetic ')' still close the form."""
 
-    __slots__ = ("close", "inserted_at_error", "seq")
+    __slots__ = ("close", "inserted_at_error", "keyword", "seq")
 
-    def __init__(self, seq: list[int], close: int, inserted_at_error: bool = False) -> None:
+    def __init__(self, seq: list[Item], close: int, inserted_at_error: bool = False, *,
+                 keyword: bool = False) -> None:
         self.seq = seq
         self.close = close
         self.inserted_at_error = inserted_at_error
+        #: a keyword was inserted (kept only when no other keyword fits there)
+        self.keyword = keyword
 
 
 def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> Any:
@@ -78,25 +88,39 @@ def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> An
 def _search(r: _Reader, i: int, j: int, k: int, rule: str, close: int, error: Any,
             drop_groups: int, rounds: int) -> Any:
     current = _Attempt(list(range(i, j)), close)
-    at = k - i
+    _, at, expected = _parse(r, i, j, rule, current)
+    if at != k - i:
+        return None  # pragma: no cover - the driver stops where Lark's driver stopped
     #: the attempts that got further, each stopping at a mistake of its own
-    further: list[_Attempt] = []
+    further: list[tuple[_Attempt, int]] = []
     for _ in range(rounds):
-        best: tuple[int, _Attempt] | None = None
-        for candidate in _repairs(r, current, at, first=current.seq[at] == k, drop_groups=drop_groups):
-            result, stop = _parse(r, i, j, rule, candidate)
-            if stop < 0:
+        best: tuple[int, int, _Attempt, set[str]] | None = None
+        first = current.seq[at] == k
+        candidates = _repairs(r, current, at, expected, first=first, drop_groups=drop_groups)
+        fitting = [c for c in candidates if c.keyword and _parse(r, i, j, rule, c)[1] == -1]
+        for candidate in candidates:
+            if candidate.keyword and (len(fitting) != 1 or candidate is not fitting[0]):
+                continue  # no keyword, or several would fit: which was meant is not known
+            result, stop, accepts = _parse(r, i, j, rule, candidate)
+            if stop == -1:
                 _report(r, i, k, error, candidate)
-                for a in further:
-                    _report_next(r, i, j, rule, a)
+                last = k
+                for a, where in further:
+                    # an error right after the one repaired before is that mistake again
+                    # (`:parameters ?x)`: once ?x is left out, the ')' is unexpected)
+                    if where > last + 1:
+                        _report_next(r, i, j, rule, a)
+                    last = where
                 return result
+            if stop < 0:
+                continue
             reach = _original(candidate, stop)
             if reach > _original(current, at) and (best is None or reach > best[0]):
-                best = (stop, candidate)
+                best = (reach, stop, candidate, accepts)
         if best is None:
             return None
-        at, current = best
-        further.append(current)
+        reach, at, current, expected = best
+        further.append((current, reach))
     return None
 
 
@@ -126,26 +150,39 @@ def _report_next(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> None:
 def _original(a: _Attempt, pos: int) -> int:
     """The original index of position ``pos`` of an attempt (the end of the form past it)."""
     if pos >= len(a.seq):
-        return a.seq[-1] + 1 if a.seq else 0
+        return _original(a, len(a.seq) - 1) + 1 if a.seq else 0
     x = a.seq[pos]
-    return x if x >= 0 else ~x
+    return x if isinstance(x, int) else x[1]
 
 
-def _value(v: list[str], x: int) -> str:
-    return v[x] if x >= 0 else ")"
+def _value(v: list[str], x: Item) -> str:
+    return v[x] if isinstance(x, int) else x[0]
 
 
-def _repairs(r: _Reader, a: _Attempt, at: int, *, first: bool, drop_groups: int) -> list[_Attempt]:
+def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: bool,
+             drop_groups: int) -> list[_Attempt]:
     v = r.tokens.values
     seq = a.seq
     if at >= len(seq):
         return []
     out: list[_Attempt] = []
     here = _value(v, seq[at])
-    if a.close > 0 and seq[at] >= 0:
-        out.append(_Attempt([*seq[:at], ~seq[at], *seq[at:]], a.close - 1, first))
+    x = seq[at]
+    if a.close > 0 and isinstance(x, int):
+        out.append(_Attempt([*seq[:at], (")", x), *seq[at:]], a.close - 1, first))
+    if isinstance(x, int):
+        # a keyword left out (a method's `:task`, a task's `:parameters`): inserted where the
+        # parser accepts keywords, each tried (the search keeps one only if it alone fits)
+        words = r.lark.parser.lexer.colon_keywords
+        for name in sorted(expected):
+            word = words.get(name)
+            if word is not None:
+                out.append(_Attempt([*seq[:at], (word, x), *seq[at:]], a.close, keyword=True))
     if here not in ("(", ")"):
         out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close))
+    if at > 3 and _value(v, seq[at - 1]) not in ("(", ")"):
+        # the word before it (a keyword with nothing after it: `:effect )`)
+        out.append(_Attempt(seq[: at - 1] + seq[at:], a.close))
     if here == "(" and at > 0 and _value(v, seq[at - 1]) == "(":
         m = _match(v, seq, at)
         if m is not None and m + 1 < len(seq) and _value(v, seq[m + 1]) == ")":
@@ -168,7 +205,7 @@ def _repairs(r: _Reader, a: _Attempt, at: int, *, first: bool, drop_groups: int)
     return out
 
 
-def _match(v: list[str], seq: list[int], p: int) -> int | None:
+def _match(v: list[str], seq: list[Item], p: int) -> int | None:
     """The position of the ')' closing the '(' at position ``p``."""
     depth = 0
     for q in range(p, len(seq)):
@@ -182,7 +219,7 @@ def _match(v: list[str], seq: list[int], p: int) -> int | None:
     return None
 
 
-def _enclosing(v: list[str], seq: list[int], p: int) -> int | None:
+def _enclosing(v: list[str], seq: list[Item], p: int) -> int | None:
     """The position of the innermost '(' still open at position ``p``."""
     stack: list[int] = []
     for q in range(p):
@@ -194,7 +231,7 @@ def _enclosing(v: list[str], seq: list[int], p: int) -> int | None:
     return stack[-1] if stack else None
 
 
-def _depth_at(v: list[str], seq: list[int], p: int) -> int:
+def _depth_at(v: list[str], seq: list[Item], p: int) -> int:
     """How many '(' are open just before position ``p`` (1: directly in the declaration)."""
     depth = 0
     for q in range(p):
@@ -206,21 +243,23 @@ def _depth_at(v: list[str], seq: list[int], p: int) -> int:
     return depth
 
 
-def _parse(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> tuple[Any, int]:
-    """(the value, -1) when the attempt parses, else (None, the position it stops at)."""
+def _parse(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> tuple[Any, int, set[str]]:
+    """(the value, -1, ...) when the attempt parses, else (None, the position it stops at, the
+    terminals accepted there); -2 when a callback failed on what a repair produced."""
     sub = _tokens(r, a)
     v, starts = r.tokens.values, r.tokens.starts
     close_at = starts[j - 1] + len(v[j - 1])
     mark = len(r.diagnostics)
     r.builder.context = r.form_context(i)
     try:
-        return driver_for(r.lark).parse(Block(sub, 0, len(sub.values), a.close, close_at), rule), -1
+        driver = driver_for(r.lark)
+        return driver.parse(Block(sub, 0, len(sub.values), a.close, close_at), rule), -1, set()
     except NoParse as e:
         del r.diagnostics[mark:]
-        return None, int(e.args[0])
+        return None, int(e.args[0]), driver.expected(e.args[1])
     except Exception:  # a callback that cannot take what a repair produced: not this repair
         del r.diagnostics[mark:]
-        return None, -2
+        return None, -2, set()
 
 
 def _tokens(r: _Reader, a: _Attempt) -> Tokens:
@@ -229,15 +268,18 @@ def _tokens(r: _Reader, a: _Attempt) -> Tokens:
     values: list[str] = []
     offsets: list[int] = []
     for x in a.seq:
-        if x >= 0:
+        if isinstance(x, int):
             values.append(v[x])
             offsets.append(starts[x])
-        else:
+        elif x[0] == ")":
             # an inserted ')' ends where the token before it ends, so the node it closes
             # spans exactly the text that was written
-            prev = ~x - 1
+            prev = x[1] - 1
             values.append(")")
             offsets.append(starts[prev] + len(v[prev]) - 1)
+        else:  # an inserted keyword starts where the token after it starts
+            values.append(x[0])
+            offsets.append(starts[x[1]])
     return Tokens(values, offsets, [])
 
 
@@ -249,11 +291,11 @@ def _report(r: _Reader, i: int, k: int, error: Any, a: _Attempt) -> None:
         return
     v = r.tokens.values
     seq = a.seq
-    pos = seq.index(~k)
+    pos = seq.index((")", k))
     g = _enclosing(v, seq, pos)
     if g is None:
         return
-    opened = r.span_of(seq[g])
+    opened = r.span_of(_original(a, g))
     head = _value(v, seq[g + 1]) if g + 1 < len(seq) else ""
     what = f"({head}" if head not in ("(", ")") else "("
     found = v[k]
