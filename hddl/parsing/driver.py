@@ -76,6 +76,28 @@ class Driver:
                 row[symbols[str(sym)]] = -1 - r
         self.act = act
         self.rules = rules
+        # per rule: its callback name (alias or rule name) and whether it is a helper rule of
+        # an inlined list (`(VAR | NAME)*` becomes `__atom_star_0`), for the flat shortcut
+        self.rule_names: list[str] = [""] * len(rules)
+        self.helper: list[bool] = [False] * len(rules)
+        for state_acts in table.states.values():
+            for _sym, (action, arg) in state_acts.items():
+                if action is Shift:
+                    continue
+                idx = rule_ids[id(arg)]
+                origin = str(arg.origin.name)
+                self.rule_names[idx] = str(arg.alias or origin)
+                self.helper[idx] = origin.startswith("__") and ("_star" in origin or "_plus" in origin)
+        self.lpar_id = symbols["LPAR"]
+        self.name_id = symbols.get("NAME", -1)
+        self.var_id = symbols.get("VAR", -1)
+        builder = getattr(lark.options, "transformer", None)
+        self.flat_builders: dict[str, Any] = {}
+        for kind in ("atom", "fluent", "subtask_plain"):
+            fn = getattr(builder, f"flat_{kind}", None)
+            if fn is not None:
+                self.flat_builders[kind] = fn
+        self.flat_rules: dict[tuple[int, tuple[int, ...]], Any] = {}
         self.start_states: dict[str, int] = dict(table.start_states)
         self.end_states: dict[str, int] = dict(table.end_states)
         self.fixed = frozenset(symbols[t] for t in _FIXED if t in symbols)
@@ -83,6 +105,82 @@ class Driver:
         self.rpar_id = symbols["RPAR"]
         #: word -> symbol id of its base type (names repeat a lot)
         self.word_ids: dict[str, int] = {}
+
+    def _flat(self, state: int, k: int, hi: int, vals: list[str], starts: list[int]) -> Any:
+        """``(NAME arg ...)`` at token ``k`` (``arg``: names and variables only) reduced in one
+        step, or None: the value the grammar's rule gives it, the state after its goto, the
+        index of its ')'.
+
+        Atoms, fluents and plain subtasks are most of a domain's tokens; the table would shift
+        each token and reduce the argument list step by step.  Whether a state may take the
+        shortcut is decided once per (state, argument types) by running the table on the token
+        types (:meth:`_flat_rule`): exactly one rule — ``atom``, ``fluent`` or
+        ``subtask_plain`` — must cover the tokens, reached through the argument list's own
+        helper rules only, and the state after ')' must reduce it whatever comes next.  The
+        node is then built by the same transformer code, from the token list directly.
+        """
+        m = k + 1
+        if m >= hi:
+            return None
+        word_get = self.word_ids.get
+        name_id = self.name_id
+        if word_get(vals[m]) != name_id:
+            return None
+        var_id = self.var_id
+        types: list[int] = []
+        m += 1
+        while m < hi:
+            w = word_get(vals[m])
+            if w in (var_id, name_id):
+                types.append(w)
+                m += 1
+            else:
+                break
+        if m >= hi or vals[m] != ")" or len(types) > 12:
+            return None
+        key = (state, tuple(types))
+        got = self.flat_rules.get(key)
+        if got is None:
+            got = self.flat_rules[key] = self._flat_rule(state, types)
+        if got is False:
+            return None
+        build, goto = got
+        return build(vals, starts, k, m, [t == var_id for t in types]), goto, m
+
+    def _flat_rule(self, state: int, types: list[int]) -> Any:
+        """(builder, goto state) when ``(NAME types...)`` from ``state`` is one reduction of a
+        rule with a flat builder (see :meth:`_flat`), else False."""
+        act, rules = self.act, self.rules
+        stack = [state]
+        for t in [self.lpar_id, self.name_id, *types, self.rpar_id]:
+            while True:
+                code = act[stack[-1]].get(t)
+                if code is None:
+                    return False
+                if code >= 0:
+                    stack.append(code)
+                    break
+                size, _cb, nt = rules[~code]
+                if not self.helper[~code] or len(stack) - size < 3:
+                    return False  # a reduction other than the argument list's own
+                if size:
+                    del stack[-size:]
+                stack.append(act[stack[-1]][nt])
+        codes = set(act[stack[-1]].values())
+        if len(codes) != 1:
+            return False
+        code = codes.pop()
+        if code >= 0:
+            return False
+        r = ~code
+        size, _cb, nt = rules[r]
+        build = self.flat_builders.get(self.rule_names[r])
+        if build is None or len(stack) - size != 1:
+            return False
+        goto = act[state].get(nt)
+        if goto is None or goto < 0:
+            return False
+        return build, goto
 
     def expected(self, stack: list[int]) -> set[str]:
         """The terminals that can be shifted with the state stack ``stack`` (without the end):
@@ -139,7 +237,11 @@ class Driver:
         vstack: list[Any] = []
         push_s = sstack.append
         push_v = vstack.append
-        for k in range(lo, hi):
+        lpar = self.lpar_id
+        flat = self._flat
+        k = lo - 1
+        while k < hi - 1:
+            k += 1
             v = vals[k]
             tid = word_get(v)
             if tid is None:
@@ -158,6 +260,14 @@ class Driver:
                 if code is None:
                     raise NoParse(k, sstack)
                 if code >= 0:
+                    if tid == lpar:
+                        got = flat(state, k, hi, vals, starts)
+                        if got is not None:
+                            # a whole flat `(name args ...)` read at once (see _flat)
+                            value, state, k = got
+                            push_s(state)
+                            push_v(value)
+                            break
                     push_s(code)
                     push_v(tok)
                     state = code

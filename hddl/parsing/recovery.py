@@ -189,6 +189,11 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
             # `((x ...))`: one pair too many (only then: unwrapping `(p ?x)` inside a list
             # would spill its words into the list around it)
             out.append(_Attempt([x for p, x in enumerate(seq) if p not in (at, m)], a.close))
+    if drop_groups and here == "(":
+        # the group that starts here (`(and)` where its keyword was left out)
+        m = _match(v, seq, at)
+        if m is not None and (drop_groups > 1 or _depth_at(v, seq, at) > 1):
+            out.append(_Attempt(seq[:at] + seq[m + 1 :], a.close))
     g = _enclosing(v, seq, at)
     if g is not None and g > 0:
         m = _match(v, seq, g)

@@ -158,6 +158,30 @@ class Builder(Transformer[Any, Any]):
             for t in toks
         ])
 
+    # the flat `(name arg ...)` rules read straight from the token list by the driver's
+    # shortcut (hddl/parsing/driver.py, Driver._flat): tokens k..m, m the ')'; the same nodes
+    # as atom, fluent and subtask_plain below build from the tokens
+
+    def _flat_terms(self, vals: list[str], starts: list[int], k: int, is_var: list[bool]) -> tuple[A.Term, ...]:
+        span = self.span
+        out: list[A.Term] = []
+        x = k + 2
+        for var in is_var:
+            v = vals[x]
+            s = starts[x]
+            out.append((_Var if var else _Const)(v, span(s, s + len(v))))
+            x += 1
+        return tuple(out)
+
+    def flat_atom(self, vals: list[str], starts: list[int], k: int, m: int, is_var: list[bool]) -> A.Atom:
+        return _Atom(vals[k + 1], self._flat_terms(vals, starts, k, is_var), self.span(starts[k], starts[m] + 1))  # type: ignore[no-any-return]
+
+    def flat_fluent(self, vals: list[str], starts: list[int], k: int, m: int, is_var: list[bool]) -> A.FunctionTerm:
+        return A.FunctionTerm(vals[k + 1], self._flat_terms(vals, starts, k, is_var), self.span(starts[k], starts[m] + 1))
+
+    def flat_subtask_plain(self, vals: list[str], starts: list[int], k: int, m: int, is_var: list[bool]) -> A.Subtask:
+        return _Subtask(vals[k + 1], self._flat_terms(vals, starts, k, is_var), None, self.span(starts[k], starts[m] + 1))  # type: ignore[no-any-return]
+
     def _outer(self, c: list[Any]) -> Span:
         return self.span(c[0].start_pos, c[-1].end_pos)
 
