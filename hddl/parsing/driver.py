@@ -19,6 +19,7 @@ error messages are made from — so every diagnostic is exactly what it was.
 
 from __future__ import annotations
 
+import weakref
 from typing import TYPE_CHECKING, Any
 
 from lark.parsers.lalr_analysis import Shift
@@ -368,16 +369,17 @@ def _compiled(cb: Any, size: int) -> Any:
     return cb
 
 
-_DRIVERS: dict[int, tuple[Any, Any, Driver]] = {}
+#: the driver of each Lark parser (weakly keyed: a parser that is dropped takes its driver along)
+_DRIVERS: weakref.WeakKeyDictionary[Any, tuple[Any, Driver]] = weakref.WeakKeyDictionary()
 
 
 def driver_for(lark: Lark) -> Driver:
     """The driver of ``lark`` (made on first use, after :func:`core._tune` ran; a change of
     the callbacks — tuning after first use — makes a new one)."""
     callbacks = lark.parser.parser.parser.callbacks
-    got = _DRIVERS.get(id(lark))
-    if got is not None and got[0] is lark and got[1] is callbacks:
-        return got[2]
+    got = _DRIVERS.get(lark)
+    if got is not None and got[0] is callbacks:
+        return got[1]
     d = Driver(lark)
-    _DRIVERS[id(lark)] = (lark, callbacks, d)
+    _DRIVERS[lark] = (callbacks, d)
     return d
