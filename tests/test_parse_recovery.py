@@ -145,6 +145,18 @@ CASES = {
         "m-deliver",
         "ordering",
     ),
+    "method-head-keyword-left-out": (
+        ("    :task (deliver ?p ?to)\n", "    (deliver ?p ?to)\n"),
+        [("H001", 14, 5, "unexpected '('; expected ':task'")],
+        "m-deliver",
+        None,
+    ),
+    "task-parameters-keyword-left-out": (
+        ("(:task get-to :parameters (?t", "(:task get-to (?t"),
+        [("H001", 10, 17, "unexpected '('")],
+        "get-to",
+        None,
+    ),
     "stray-word-in-a-task": (
         ("(:task get-to :parameters", "(:task get-to banana :parameters"),
         [("H001", 10, 17, "unexpected name 'banana'")],

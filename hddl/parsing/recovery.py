@@ -21,13 +21,14 @@ the whole form parse being kept:
    last resort, a whole part with its keyword (``:effect (or ...)``) — never the declaration.
 
 If none makes the form parse, the one that gets furthest is taken and the next error is
-repaired the same way, for at most :data:`MAX_ROUNDS` rounds.  A single repair is preferred
-to several, repairs 1–3 (which lose nothing but the offending tokens) to 4, and dropping an
-element to dropping a part; when nothing
-makes the form parse, the declaration is dropped as before.  The re-parses use :class:`~hddl.parsing.driver.Driver` (the same automaton as
-Lark's driver) and report nothing; when the declaration is kept, each further mistake that a
-round got past is reported as a syntax error of its own (one diagnostic per mistake), unless it
-is the token right after the one repaired before (the same mistake seen again).
+repaired the same way, for at most :data:`MAX_ROUNDS` rounds.  A single repair is preferred to
+several, repairs 1–3 (which lose nothing but the offending tokens) to 4, and dropping an element
+to dropping a part; when nothing makes the form parse, the declaration is dropped as before.
+
+The re-parses use :class:`~hddl.parsing.driver.Driver` (the same automaton as Lark's driver)
+and report nothing; when the declaration is kept, each further mistake that a round got past is
+reported as a syntax error of its own (one diagnostic per mistake), unless it is the token right
+after the one repaired before (the same mistake seen again).
 """
 
 from __future__ import annotations
