@@ -55,7 +55,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from plan_ipc import corpus, problems  # noqa: E402
+from plan_ipc import corpus, problems
 
 NOT_AVAILABLE = "not available"
 #: the 10 KB domain of the ``hddl check`` row, relative to the IPC 2020 corpus
