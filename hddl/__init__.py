@@ -7,62 +7,67 @@ Parse, write, validate, plan and verify HDDL (and plain PDDL) in pure Python.
 >>> d.name
 'd'
 
-The public API is imported lazily, so ``import hddl`` stays fast.
+The public API is imported lazily, on first use, so ``import hddl`` stays fast (it imports no
+module of the package, and neither lark, networkx nor pydantic); ``dir(hddl)`` lists the public
+API, loaded or not.
 """
 
 from __future__ import annotations
 
 import importlib
-from typing import TYPE_CHECKING, Any
 
-from .ast import (
-    Action,
-    And,
-    Atom,
-    CausalLink,
-    Comparison,
-    Const,
-    Decomposition,
-    Domain,
-    Effect,
-    Either,
-    Equals,
-    Exists,
-    Forall,
-    Formula,
-    FunctionDecl,
-    FunctionTerm,
-    Imply,
-    Increase,
-    InitialNetwork,
-    Method,
-    Metric,
-    Node,
-    Not,
-    Number,
-    NumericAssign,
-    NumericExpr,
-    Or,
-    Ordering,
-    Parameter,
-    Plan,
-    PlanStep,
-    Predicate,
-    Problem,
-    Subtask,
-    Task,
-    TaskAnnotations,
-    TaskNetwork,
-    Term,
-    TypeDecl,
-    TypeRef,
-    Var,
-    When,
-)
-from .diagnostics import Diagnostic, ParseError, Related, Report, Severity
-from .source import Source, Span
-
+# not typing.TYPE_CHECKING: importing typing would be most of what `import hddl` costs
+TYPE_CHECKING = False
 if TYPE_CHECKING:  # pragma: no cover
+    from typing import Any
+
+    from .ast import Action as Action
+    from .ast import And as And
+    from .ast import Atom as Atom
+    from .ast import CausalLink as CausalLink
+    from .ast import Comparison as Comparison
+    from .ast import Const as Const
+    from .ast import Decomposition as Decomposition
+    from .ast import Domain as Domain
+    from .ast import Effect as Effect
+    from .ast import Either as Either
+    from .ast import Equals as Equals
+    from .ast import Exists as Exists
+    from .ast import Forall as Forall
+    from .ast import Formula as Formula
+    from .ast import FunctionDecl as FunctionDecl
+    from .ast import FunctionTerm as FunctionTerm
+    from .ast import Imply as Imply
+    from .ast import Increase as Increase
+    from .ast import InitialNetwork as InitialNetwork
+    from .ast import Method as Method
+    from .ast import Metric as Metric
+    from .ast import Node as Node
+    from .ast import Not as Not
+    from .ast import Number as Number
+    from .ast import NumericAssign as NumericAssign
+    from .ast import NumericExpr as NumericExpr
+    from .ast import Or as Or
+    from .ast import Ordering as Ordering
+    from .ast import Parameter as Parameter
+    from .ast import Plan as Plan
+    from .ast import PlanStep as PlanStep
+    from .ast import Predicate as Predicate
+    from .ast import Problem as Problem
+    from .ast import Subtask as Subtask
+    from .ast import Task as Task
+    from .ast import TaskAnnotations as TaskAnnotations
+    from .ast import TaskNetwork as TaskNetwork
+    from .ast import Term as Term
+    from .ast import TypeDecl as TypeDecl
+    from .ast import TypeRef as TypeRef
+    from .ast import Var as Var
+    from .ast import When as When
+    from .diagnostics import Diagnostic as Diagnostic
+    from .diagnostics import ParseError as ParseError
+    from .diagnostics import Related as Related
+    from .diagnostics import Report as Report
+    from .diagnostics import Severity as Severity
     from .export import to_dict as to_dict
     from .export import to_json as to_json
     from .files import atomic_write_text as atomic_write_text
@@ -86,6 +91,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .planner.explain import ExplainStatus as ExplainStatus
     from .planner.explain import explain as explain
     from .roots import root_tasks as root_tasks
+    from .source import Source as Source
+    from .source import Span as Span
     from .validation import validate as validate
     from .validation.coverage import coverage as coverage
     from .verification import verify as verify
@@ -96,6 +103,55 @@ if TYPE_CHECKING:  # pragma: no cover
 __version__ = "0.1.0"
 
 _LAZY: dict[str, str] = {
+    "Action": "hddl.ast",
+    "And": "hddl.ast",
+    "Atom": "hddl.ast",
+    "CausalLink": "hddl.ast",
+    "Comparison": "hddl.ast",
+    "Const": "hddl.ast",
+    "Decomposition": "hddl.ast",
+    "Domain": "hddl.ast",
+    "Effect": "hddl.ast",
+    "Either": "hddl.ast",
+    "Equals": "hddl.ast",
+    "Exists": "hddl.ast",
+    "Forall": "hddl.ast",
+    "Formula": "hddl.ast",
+    "FunctionDecl": "hddl.ast",
+    "FunctionTerm": "hddl.ast",
+    "Imply": "hddl.ast",
+    "Increase": "hddl.ast",
+    "InitialNetwork": "hddl.ast",
+    "Method": "hddl.ast",
+    "Metric": "hddl.ast",
+    "Node": "hddl.ast",
+    "Not": "hddl.ast",
+    "Number": "hddl.ast",
+    "NumericAssign": "hddl.ast",
+    "NumericExpr": "hddl.ast",
+    "Or": "hddl.ast",
+    "Ordering": "hddl.ast",
+    "Parameter": "hddl.ast",
+    "Plan": "hddl.ast",
+    "PlanStep": "hddl.ast",
+    "Predicate": "hddl.ast",
+    "Problem": "hddl.ast",
+    "Subtask": "hddl.ast",
+    "Task": "hddl.ast",
+    "TaskAnnotations": "hddl.ast",
+    "TaskNetwork": "hddl.ast",
+    "Term": "hddl.ast",
+    "TypeDecl": "hddl.ast",
+    "TypeRef": "hddl.ast",
+    "Var": "hddl.ast",
+    "When": "hddl.ast",
+    "Diagnostic": "hddl.diagnostics",
+    "ParseError": "hddl.diagnostics",
+    "Related": "hddl.diagnostics",
+    "Report": "hddl.diagnostics",
+    "Severity": "hddl.diagnostics",
+    "Source": "hddl.source",
+    "Span": "hddl.source",
     "parse": "hddl.parsing",
     "parse_domain": "hddl.parsing",
     "parse_problem": "hddl.parsing",
@@ -128,9 +184,18 @@ _LAZY: dict[str, str] = {
 }
 
 
+#: the modules of the package reachable as attributes (``hddl.ast``) before anything imported them
+_SUBMODULES = frozenset({
+    "ast", "backends", "cli", "codes", "diagnostics", "export", "files", "frozen", "goals", "lsp",
+    "parsing", "planner", "roots", "runtime", "source", "validation", "verification", "view", "writer",
+})
+
+
 def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
+        if name in _SUBMODULES:
+            return importlib.import_module(f"hddl.{name}")
         raise AttributeError(f"module 'hddl' has no attribute {name!r}")
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value
@@ -142,55 +207,4 @@ def __dir__() -> list[str]:
     return sorted([*__all__, "__version__"])
 
 
-__all__ = [
-    "Action",
-    "And",
-    "Atom",
-    "CausalLink",
-    "Comparison",
-    "Const",
-    "Decomposition",
-    "Diagnostic",
-    "Domain",
-    "Effect",
-    "Either",
-    "Equals",
-    "Exists",
-    "Forall",
-    "Formula",
-    "FunctionDecl",
-    "FunctionTerm",
-    "Imply",
-    "Increase",
-    "InitialNetwork",
-    "Method",
-    "Metric",
-    "Node",
-    "Not",
-    "Number",
-    "NumericAssign",
-    "NumericExpr",
-    "Or",
-    "Ordering",
-    "Parameter",
-    "ParseError",
-    "Plan",
-    "PlanStep",
-    "Predicate",
-    "Problem",
-    "Related",
-    "Report",
-    "Severity",
-    "Source",
-    "Span",
-    "Subtask",
-    "Task",
-    "TaskAnnotations",
-    "TaskNetwork",
-    "Term",
-    "TypeDecl",
-    "TypeRef",
-    "Var",
-    "When",
-    *_LAZY,
-]
+__all__ = list(_LAZY)

@@ -22,10 +22,15 @@ Variables are :class:`Var` with the leading ``?`` kept in ``name``; objects and 
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import field
+from typing import TYPE_CHECKING, Any
 
 from .source import Span
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, made without compiling six functions per class (see hddl.frozen)
+    from .frozen import dataclass
 
 __all__ = [
     "Action",
@@ -174,6 +179,8 @@ class TypeDecl:
 
 @dataclass(frozen=True, slots=True)
 class Number:
+    """A numeric constant ``3``, ``0.5``."""
+
     value: float | int
     span: Span | None = _span()
 
@@ -206,6 +213,8 @@ NumericExpr = Number | FunctionTerm | BinaryOp
 
 @dataclass(frozen=True, slots=True)
 class Atom:
+    """An atom ``(predicate args...)``."""
+
     predicate: str
     args: tuple[Term, ...] = ()
     span: Span | None = _span()
@@ -238,6 +247,8 @@ class Comparison:
 
 @dataclass(frozen=True, slots=True)
 class Not:
+    """A negation ``(not formula)``."""
+
     arg: Formula
     span: Span | None = _span()
 
@@ -258,12 +269,16 @@ class And:
 
 @dataclass(frozen=True, slots=True)
 class Or:
+    """A disjunction ``(or ...)``."""
+
     args: tuple[Formula, ...] = ()
     span: Span | None = _span()
 
 
 @dataclass(frozen=True, slots=True)
 class Imply:
+    """An implication ``(imply antecedent consequent)``."""
+
     antecedent: Formula
     consequent: Formula
     span: Span | None = _span()
@@ -271,6 +286,8 @@ class Imply:
 
 @dataclass(frozen=True, slots=True)
 class Exists:
+    """Existential quantification ``(exists (?x - t) body)``."""
+
     parameters: tuple[Parameter, ...]
     body: Formula
     span: Span | None = _span()
@@ -328,6 +345,8 @@ def conjuncts(f: Formula | None) -> tuple[Formula, ...]:
 
 @dataclass(frozen=True, slots=True)
 class Predicate:
+    """A predicate declaration ``(p ?x - t)`` of ``:predicates``."""
+
     name: str
     parameters: tuple[Parameter, ...] = ()
     span: Span | None = _span()
@@ -451,6 +470,9 @@ class TaskNetwork:
 
 @dataclass(frozen=True, slots=True)
 class Method:
+    """A method: the compound task it decomposes (``task`` with ``task_args``), its parameters,
+    precondition and task network."""
+
     name: str
     parameters: tuple[Parameter, ...]
     task: str
@@ -473,6 +495,8 @@ class Method:
 
 @dataclass(frozen=True, slots=True)
 class Action:
+    """A primitive action: parameters, precondition and effect."""
+
     name: str
     parameters: tuple[Parameter, ...] = ()
     precondition: Formula | None = None

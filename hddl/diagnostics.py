@@ -10,9 +10,14 @@ import enum
 import json
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .source import Source, Span, caret_snippet, printable
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass as frozen_dataclass
+else:  # see hddl.frozen
+    from .frozen import dataclass as frozen_dataclass
 
 __all__ = ["Diagnostic", "ParseError", "Related", "Report", "Severity"]
 
@@ -27,7 +32,7 @@ class Severity(str, enum.Enum):
         return {"error": 0, "warning": 1, "info": 2}[self.value]
 
 
-@dataclass(frozen=True, slots=True)
+@frozen_dataclass(frozen=True, slots=True)
 class Related:
     """A secondary location of a diagnostic ("declared here")."""
 
@@ -40,7 +45,7 @@ class Related:
             object.__setattr__(self, "message", safe)
 
 
-@dataclass(frozen=True, slots=True)
+@frozen_dataclass(frozen=True, slots=True)
 class Diagnostic:
     """One finding: a registered code, a severity, a message and where.
 

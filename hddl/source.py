@@ -10,11 +10,17 @@ import bisect
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass as frozen_dataclass
+else:  # see hddl.frozen
+    from .frozen import dataclass as frozen_dataclass
 
 __all__ = ["Source", "Span", "decode", "printable"]
 
 
-@dataclass(frozen=True, slots=True)
+@frozen_dataclass(frozen=True, slots=True)
 class Span:
     """A region of a source file: 1-based line and column of start and end (end exclusive).
 

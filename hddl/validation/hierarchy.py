@@ -1,4 +1,4 @@
-"""Hierarchy checks on the task decomposition graph (a networkx DiGraph).
+"""Hierarchy checks on the task decomposition graph.
 
 Nodes are ``("task", k)``, ``("action", k)`` and ``("method", k)`` (``k`` a case-folded name);
 edges go task -> method (decomposed by) and method -> subtask.  Checks: actions used by no method
@@ -12,13 +12,16 @@ recursion (H607).
 from __future__ import annotations
 
 from collections import deque
-
-import networkx as nx
+from typing import TYPE_CHECKING, Any
 
 from ..ast import Domain, Problem, key
 from ..diagnostics import Related, Severity
 from ..roots import root_tasks
 from .context import Checker
+from .graphs import Graph, descendants, strongly_connected_components
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = ["check_hierarchy", "decomposition_graph"]
 
@@ -26,7 +29,8 @@ Node = tuple[str, str]
 
 
 def decomposition_graph(domain: Domain) -> nx.DiGraph:
-    """The task decomposition graph of `domain` (undefined subtasks are left out).
+    """The task decomposition graph of `domain` (undefined subtasks are left out), as a
+    ``networkx.DiGraph`` (imported here: the checks use :func:`decomposition`).
 
     >>> import hddl
     >>> d = hddl.parse_domain("(define (domain d) (:task t) (:action a)"
@@ -34,7 +38,18 @@ def decomposition_graph(domain: Domain) -> nx.DiGraph:
     >>> sorted(decomposition_graph(d).edges)
     [(('method', 'm'), ('action', 'a')), (('task', 't'), ('method', 'm'))]
     """
-    g: nx.DiGraph = nx.DiGraph()
+    import networkx as nx
+
+    d = decomposition(domain)
+    g: Any = nx.DiGraph()
+    g.add_nodes_from(d.nodes)
+    g.add_edges_from(d.edges)
+    return g
+
+
+def decomposition(domain: Domain) -> Graph[Node]:
+    """The task decomposition graph of `domain`, as a :class:`~hddl.validation.graphs.Graph`."""
+    g: Graph[Node] = Graph()
     tasks = {key(t.name) for t in domain.tasks}
     actions = {key(a.name) for a in domain.actions}
     for k in tasks:
@@ -62,7 +77,7 @@ def check_hierarchy(ck: Checker, domain: Domain, problem: Problem | None) -> Non
     if not (domain.tasks or domain.methods):
         return  # a classical (PDDL) domain: nothing hierarchical to check
     syms = ck.symbols
-    g = decomposition_graph(domain)
+    g = decomposition(domain)
     htn_names = set()
     if problem is not None and problem.htn is not None:
         htn_names = {key(s.task) for s in problem.htn.network.subtasks}
@@ -162,12 +177,12 @@ def check_hierarchy(ck: Checker, domain: Domain, problem: Problem | None) -> Non
                 )
 
     # H607: recursion (strongly connected components over tasks)
-    tg: nx.DiGraph = nx.DiGraph()
+    tg: Graph[str] = Graph()
     for u, v in g.edges:
         if u[0] == "method" and v[0] == "task":
-            for t in g.predecessors(u):
-                tg.add_edge(t[1], v[1])
-    for comp in sorted((sorted(c) for c in nx.strongly_connected_components(tg)), key=lambda c: c[0]):
+            for parent in g.predecessors(u):
+                tg.add_edge(parent[1], v[1])
+    for comp in sorted((sorted(c) for c in strongly_connected_components(tg)), key=lambda c: c[0]):
         if len(comp) == 1 and not tg.has_edge(comp[0], comp[0]):
             continue
         names = [syms.tasks[k].name for k in comp]
@@ -187,7 +202,7 @@ def _name(syms: object, node: Node) -> str:
     return decl.name if decl is not None else k
 
 
-def _refinable(g: nx.DiGraph) -> set[Node]:
+def _refinable(g: Graph[Node]) -> set[Node]:
     """Least fixpoint: actions; methods whose subtasks are all refinable; tasks with a
     refinable method."""
     missing: dict[Node, int] = {}
@@ -219,12 +234,11 @@ def _refinable(g: nx.DiGraph) -> set[Node]:
     return done
 
 
-def _reachable(g: nx.DiGraph, starts: list[Node]) -> set[Node]:
+def _reachable(g: Graph[Node], starts: list[Node]) -> set[Node]:
     seen: set[Node] = set()
     for s in starts:
         if s in g and s not in seen:
-            seen.add(s)
-            seen |= nx.descendants(g, s)
+            seen |= descendants(g, s)
     return seen
 
 

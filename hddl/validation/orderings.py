@@ -3,10 +3,10 @@ duplicate subtask ids (H111)."""
 
 from __future__ import annotations
 
-import networkx as nx
-
 from ..ast import TaskNetwork, key
+from ..source import Span
 from .context import Checker, related
+from .graphs import Graph, find_cycle
 from .symbols import suggest
 
 __all__ = ["check_network_ids"]
@@ -41,7 +41,8 @@ def check_network_ids(ck: Checker, net: TaskNetwork, context: str) -> None:
             hint="write subtasks as (id (task args...)), e.g. (t1 (move ?a ?b)), and order the ids",
         )
         return
-    graph: nx.DiGraph = nx.DiGraph()
+    graph: Graph[str] = Graph()
+    spans: dict[tuple[str, str], Span | None] = {}
     names = [getattr(s, "id", "") for s in ids.values()]
     for o in net.ordering:
         ok = True
@@ -57,14 +58,12 @@ def check_network_ids(ck: Checker, net: TaskNetwork, context: str) -> None:
                     hint=suggest(end, [n for n in names if n]),
                 )
         if ok:
-            graph.add_edge(key(o.before), key(o.after), span=o.span)
-    if graph.number_of_edges() == 0:
+            graph.add_edge(key(o.before), key(o.after))
+            spans[key(o.before), key(o.after)] = o.span
+    cycle = find_cycle(graph)
+    if cycle is None:
         return
-    try:
-        cycle = nx.find_cycle(graph)
-    except nx.NetworkXNoCycle:
-        return
-    first_span = graph.edges[cycle[0][0], cycle[0][1]]["span"]
+    first_span = spans[cycle[0]]
     spelled = {key(getattr(s, "id", "")): getattr(s, "id", "") for s in ids.values()}
     path = " < ".join([spelled.get(u, u) for u, _ in cycle] + [spelled.get(cycle[0][0], cycle[0][0])])
     ck.emit(
