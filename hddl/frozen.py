@@ -41,7 +41,14 @@ from __future__ import annotations
 import dataclasses
 import threading
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:
+    from typing_extensions import dataclass_transform
+else:
+
+    def dataclass_transform(**_: Any) -> Any:
+        return lambda f: f
 
 __all__ = ["dataclass"]
 
@@ -73,6 +80,7 @@ class _HasFactory:
 _HAS_FACTORY = _HasFactory()
 
 
+@dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field, dataclasses.Field))
 def dataclass(cls: C | None = None, /, *, frozen: bool = False, slots: bool = False) -> Any:
     """``dataclasses.dataclass(frozen=True, slots=True)``, made cheaply (see the module).
 

@@ -13,9 +13,12 @@ lists it (for tab completion in notebooks).
 from __future__ import annotations
 
 import importlib as _importlib
-import typing as _typing
 
-if _typing.TYPE_CHECKING:  # pragma: no cover
+# not typing.TYPE_CHECKING: `vision2htn --help` need not import typing
+TYPE_CHECKING = False
+if TYPE_CHECKING:  # pragma: no cover
+    from typing import Any
+
     from .demos import Demonstration as Demonstration
     from .demos import discover_demos as discover_demos
     from .evaluation import Evaluation as Evaluation
@@ -59,7 +62,7 @@ _LAZY: dict[str, str] = {
 }
 
 
-def __getattr__(name: str) -> _typing.Any:
+def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'vision2htn' has no attribute {name!r}")
