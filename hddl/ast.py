@@ -25,6 +25,7 @@ from collections.abc import Iterator
 from dataclasses import field
 from typing import TYPE_CHECKING, Any
 
+from .frozen import finish as _finish_classes
 from .source import Span
 
 if TYPE_CHECKING:
@@ -705,3 +706,7 @@ for _cls in (Domain, Plan):
     setattr(_cls, "_repr_html_", _repr_view("html"))  # noqa: B010
     setattr(_cls, "_repr_svg_", _repr_view("svg"))  # noqa: B010
 del _cls
+
+
+# the generated methods of this module's classes, in one compilation (see hddl.frozen)
+_finish_classes()

@@ -12,6 +12,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from .frozen import finish as _finish_classes
 from .source import Source, Span, caret_snippet, printable
 
 if TYPE_CHECKING:
@@ -262,3 +263,7 @@ def _report_repr_html(self: Report) -> str:
 
 # attached, not declared, so the dataclass's fields and text repr stay as they are
 setattr(Report, "_repr_html_", _report_repr_html)  # noqa: B010
+
+
+# the generated methods of this module's classes, in one compilation (see hddl.frozen)
+_finish_classes()

@@ -100,10 +100,16 @@ def _make(cls: C) -> C:
     for name in ("__setattr__", "__delattr__"):
         if name in cls.__dict__:  # as the standard library refuses
             raise TypeError(f"Cannot overwrite attribute {name} in class {cls.__name__}")
+    # a class with its own __eq__ has __hash__ = None in its body: the standard library still
+    # adds the fields' hash to a frozen class then, and so does this
     own = {name for name in _GENERATED if cls.__dict__.get(name) is not None}
-    if cls.__dict__.get("__eq__") is not None and "__hash__" not in own:
-        own.add("__hash__")  # a class with its own __eq__ decides its hashing itself
+    undocumented = cls.__dict__.get("__doc__") is None
+    if undocumented:
+        # else the standard library would compute the doc from inspect.signature (slow), and
+        # before __init__ exists (wrong); finish() writes the same text as it would
+        cls.__doc__ = ""
     out: Any = _METADATA(cls)
+    out._hddl_undocumented = undocumented
     names = tuple(f.name for f in dataclasses.fields(out))
     # ClassVar and InitVar pseudo-fields are in __dataclass_fields__ too; fields() leaves them out
     if any("InitVar" in str(f.type) for n, f in out.__dataclass_fields__.items() if n not in names):
@@ -162,9 +168,13 @@ def finish() -> None:
             return
         namespace: dict[str, Any] = {"_set": object.__setattr__, "_HAS_FACTORY": _HAS_FACTORY}
         lines: list[str] = []
-        for i, cls in enumerate(classes):
-            lines.extend(_source(i, cls, namespace))
-        exec(compile("\n".join(lines), f"<hddl.frozen: {len(classes)} classes>", "exec"), namespace)
+        try:
+            for i, cls in enumerate(classes):
+                lines.extend(_source(i, cls, namespace))
+            exec(compile("\n".join(lines), f"<hddl.frozen: {len(classes)} classes>", "exec"), namespace)
+        except BaseException:
+            _pending[:0] = classes  # not half made: the next use raises again, no endless retry
+            raise
         for i, cls in enumerate(classes):
             for name in _GENERATED:
                 if name in cls._hddl_own:  # type: ignore[attr-defined]
@@ -177,6 +187,27 @@ def finish() -> None:
                     fn.__annotations__ = {f.name: f.type for f in dataclasses.fields(cls) if f.init}
                     fn.__annotations__["return"] = None
                 setattr(cls, name, fn)
+            if cls._hddl_undocumented:  # type: ignore[attr-defined]
+                cls.__doc__ = cls.__name__ + _signature(cls)
+
+
+def _signature(cls: type) -> str:
+    """The text of ``inspect.signature(cls)``, for the doc the standard library would write."""
+    params: list[str] = []
+    star = False
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        if f.kw_only is True and not star:
+            params.append("*")
+            star = True
+        text = f"{f.name}: {f.type!r}" if isinstance(f.type, str) else f"{f.name}: {getattr(f.type, '__name__', f.type)}"
+        if f.default is not _MISSING:
+            text += f" = {f.default!r}"
+        elif f.default_factory is not _MISSING:
+            text += " = <factory>"
+        params.append(text)
+    return f"({', '.join(params)})"
 
 
 def _source(i: int, cls: type, namespace: dict[str, Any]) -> list[str]:

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .frozen import finish as _finish_classes
+
 if TYPE_CHECKING:
     from dataclasses import dataclass as frozen_dataclass
 else:  # see hddl.frozen
@@ -225,3 +227,7 @@ def caret_snippet(line_text: str, span: Span) -> str:
     pad = " " * (len(gutter) - 2) + "| "
     caret_width = max(1, caret_width)
     return f"{gutter}{''.join(shown)}\n{pad}{' ' * caret_at}^{'~' * (caret_width - 1)}"
+
+
+# the generated methods of this module's classes, in one compilation (see hddl.frozen)
+_finish_classes()
