@@ -12,7 +12,8 @@ shell, a time limit on each), after one warm-up run that is not counted.  Rows:
 
 - ``python -c pass`` — the interpreter alone, the floor under every other row;
 - ``import hddl`` — the whole process, and the import's own time measured inside a fresh process
-  (``time.perf_counter`` around the statement, so interpreter start-up is excluded);
+  (``time.perf_counter`` around the statement, so interpreter start-up is excluded); the same
+  for ``import hddl.ast`` (the AST's classes, which ``import hddl`` no longer loads);
 - ``hddl --help``, ``vision2htn --help`` (the console scripts beside this Python),
   ``hddl check`` on a 10 KB domain (IPC 2020 ``partial-order/Rover/domain.hddl``, 9.9 KB);
 - ``lark_parser()`` — building the process-wide Lark parser in a fresh process
@@ -71,7 +72,7 @@ PANDA_RATIO_FROM = 1.0
 IMPORT_TIMER = (
     "import time, sys\n"
     "t = time.perf_counter()\n"
-    "import hddl\n"
+    "import {module}\n"
     "sys.stdout.write(repr(time.perf_counter() - t))\n"
 )
 PARSER_TIMER = (
@@ -221,8 +222,11 @@ def startup_rows(args: argparse.Namespace, env: dict[str, str], cwd: Path) -> li
     rows = [
         measure("python -c pass", [py, "-c", "pass"], env=env, **common),
         measure("python -S -c pass", [py, "-S", "-c", "pass"], env=bare, **common),
-        measure("import hddl", [py, "-c", IMPORT_TIMER], env=env, inner=True, **common),
-        measure("import hddl (-S)", [py, "-S", "-c", IMPORT_TIMER], env=bare, inner=True, **common),
+        measure("import hddl", [py, "-c", IMPORT_TIMER.format(module="hddl")], env=env, inner=True, **common),
+        measure("import hddl (-S)", [py, "-S", "-c", IMPORT_TIMER.format(module="hddl")], env=bare,
+                inner=True, **common),
+        measure("import hddl.ast", [py, "-c", IMPORT_TIMER.format(module="hddl.ast")], env=env,
+                inner=True, **common),
         measure("hddl --help", [*script("hddl"), "--help"], env=env, **common),
         measure("hddl --help (-S)", [py, "-S", "-c", CLI.format(module="hddl.cli"), "--help"],
                 env=bare, **common),
