@@ -22,10 +22,16 @@ Variables are :class:`Var` with the leading ``?`` kept in ``name``; objects and 
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import field
+from typing import TYPE_CHECKING, Any
 
+from .frozen import finish as _finish_classes
 from .source import Span
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, made without compiling six functions per class (see hddl.frozen)
+    from .frozen import dataclass
 
 __all__ = [
     "Action",
@@ -174,6 +180,8 @@ class TypeDecl:
 
 @dataclass(frozen=True, slots=True)
 class Number:
+    """A numeric constant ``3``, ``0.5``."""
+
     value: float | int
     span: Span | None = _span()
 
@@ -206,6 +214,8 @@ NumericExpr = Number | FunctionTerm | BinaryOp
 
 @dataclass(frozen=True, slots=True)
 class Atom:
+    """An atom ``(predicate args...)``."""
+
     predicate: str
     args: tuple[Term, ...] = ()
     span: Span | None = _span()
@@ -238,6 +248,8 @@ class Comparison:
 
 @dataclass(frozen=True, slots=True)
 class Not:
+    """A negation ``(not formula)``."""
+
     arg: Formula
     span: Span | None = _span()
 
@@ -258,12 +270,16 @@ class And:
 
 @dataclass(frozen=True, slots=True)
 class Or:
+    """A disjunction ``(or ...)``."""
+
     args: tuple[Formula, ...] = ()
     span: Span | None = _span()
 
 
 @dataclass(frozen=True, slots=True)
 class Imply:
+    """An implication ``(imply antecedent consequent)``."""
+
     antecedent: Formula
     consequent: Formula
     span: Span | None = _span()
@@ -271,6 +287,8 @@ class Imply:
 
 @dataclass(frozen=True, slots=True)
 class Exists:
+    """Existential quantification ``(exists (?x - t) body)``."""
+
     parameters: tuple[Parameter, ...]
     body: Formula
     span: Span | None = _span()
@@ -328,6 +346,8 @@ def conjuncts(f: Formula | None) -> tuple[Formula, ...]:
 
 @dataclass(frozen=True, slots=True)
 class Predicate:
+    """A predicate declaration ``(p ?x - t)`` of ``:predicates``."""
+
     name: str
     parameters: tuple[Parameter, ...] = ()
     span: Span | None = _span()
@@ -451,6 +471,9 @@ class TaskNetwork:
 
 @dataclass(frozen=True, slots=True)
 class Method:
+    """A method: the compound task it decomposes (``task`` with ``task_args``), its parameters,
+    precondition and task network."""
+
     name: str
     parameters: tuple[Parameter, ...]
     task: str
@@ -473,6 +496,8 @@ class Method:
 
 @dataclass(frozen=True, slots=True)
 class Action:
+    """A primitive action: parameters, precondition and effect."""
+
     name: str
     parameters: tuple[Parameter, ...] = ()
     precondition: Formula | None = None
@@ -681,3 +706,7 @@ for _cls in (Domain, Plan):
     setattr(_cls, "_repr_html_", _repr_view("html"))  # noqa: B010
     setattr(_cls, "_repr_svg_", _repr_view("svg"))  # noqa: B010
 del _cls
+
+
+# the generated methods of this module's classes, in one compilation (see hddl.frozen)
+_finish_classes()

@@ -10,9 +10,15 @@ import enum
 import json
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from .frozen import finish as _finish_classes
 from .source import Source, Span, caret_snippet, printable
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass as frozen_dataclass
+else:  # see hddl.frozen
+    from .frozen import dataclass as frozen_dataclass
 
 __all__ = ["Diagnostic", "ParseError", "Related", "Report", "Severity"]
 
@@ -27,7 +33,7 @@ class Severity(str, enum.Enum):
         return {"error": 0, "warning": 1, "info": 2}[self.value]
 
 
-@dataclass(frozen=True, slots=True)
+@frozen_dataclass(frozen=True, slots=True)
 class Related:
     """A secondary location of a diagnostic ("declared here")."""
 
@@ -40,7 +46,7 @@ class Related:
             object.__setattr__(self, "message", safe)
 
 
-@dataclass(frozen=True, slots=True)
+@frozen_dataclass(frozen=True, slots=True)
 class Diagnostic:
     """One finding: a registered code, a severity, a message and where.
 
@@ -257,3 +263,7 @@ def _report_repr_html(self: Report) -> str:
 
 # attached, not declared, so the dataclass's fields and text repr stay as they are
 setattr(Report, "_repr_html_", _report_repr_html)  # noqa: B010
+
+
+# the generated methods of this module's classes, in one compilation (see hddl.frozen)
+_finish_classes()
