@@ -292,6 +292,9 @@ def tabled_search(
     by_work = limits.by_work
     first = SLICE_CALLS if by_work else SLICE_TIME
     budget: float = first
+    # the node whose expansion is under way, and the methods folded for it so far
+    partial_for = -1
+    expansion: list[tuple[int, tuple[int, ...], list[int]]] = []
     try:
         while heap:
             i = heap[0][3]
@@ -301,16 +304,19 @@ def tabled_search(
             # and the finished table entries make the next try faster (its time doubles, so
             # it ends)
             tables.slice_end = (tables.calls if by_work else time.monotonic()) + budget
+            if partial_for != i:
+                partial_for, expansion = i, []
+            methods = rep.order[n[0] - na]
             try:
-                expansion = [
-                    (mi, subs, sorted(tables.fold(subs[:-1], s)) if subs else [s])
-                    for mi, subs in rep.order[n[0] - na]
-                ]
+                # resumable: the methods already folded for this node are kept across slices
+                for mi, subs in methods[len(expansion):]:
+                    expansion.append((mi, subs, sorted(tables.fold(subs[:-1], s)) if subs else [s]))
             except SliceOver:
                 budget *= 2
                 yield None
                 continue
             tables.slice_end = INF
+            partial_for = -1
             budget = first
             heapq.heappop(heap)
             limits.tick()
