@@ -419,12 +419,28 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
     return SearchResult(Outcome.UNSOLVABLE)
 
 
-def _symmetry(model: GroundModel) -> Symmetry | None:
-    """Object symmetries worth an orbit search, or None."""
-    if model.structure is None:
+def _symmetry(model: GroundModel, *, fix_goal: bool = False) -> Symmetry | None:
+    """Object symmetries worth an orbit search (with ``fix_goal``: those that keep the goal,
+    when it is a conjunction of literals), or None."""
+    if model.structure is None or (fix_goal and model.goal_extra):
         return None
-    sym = Symmetry(model)
+    sym = Symmetry(model, fix_goal=fix_goal)
     return None if sym.trivial else sym
+
+
+def _orbit(model: GroundModel, limits: Limits, h: list[float], sym: Symmetry) -> Run:
+    """Orbit search under all renamings; when it meets a class where a renaming of the goal
+    holds (which proves nothing), orbit search again under the renamings that keep the goal,
+    which is complete (fewer merges, so it is kept for when the first gives up)."""
+    r = yield from tabled_search(model, limits, h, sym)
+    if r.outcome != Outcome.BOUNDED or r.note:
+        return r
+    exact = _symmetry(model, fix_goal=True)
+    if exact is None:
+        r.note = ("the orbit search met a state where a renaming of the goal holds, and no "
+                  "renaming keeps the goal")
+        return r
+    return (yield from tabled_search(model, limits, h, exact))
 
 
 def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> SearchResult:
@@ -455,9 +471,7 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
             if sym is None:
                 r = SearchResult(Outcome.BOUNDED, note="the orbit search found no object symmetry to use")
             else:
-                r = _run(tabled_search(model, limits, h, sym))
-                if r.outcome == Outcome.BOUNDED and not r.note:
-                    r.note = "the orbit search met a state where a renaming of the goal holds"
+                r = _run(_orbit(model, limits, h, sym))
             used = "orbit"
         elif strategy == "gbfs":
             r, used = _run(_gbfs(rep(), model, limits, h)), "gbfs"
@@ -473,7 +487,7 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
                 runs["tabled"] = tabled_search(model, limits, h)
                 sym = _symmetry(model)
                 if sym is not None:
-                    runs["orbit"] = tabled_search(model, limits, h, sym)
+                    runs["orbit"] = _orbit(model, limits, h, sym)
             r, used = _portfolio(runs, limits)
     except Stop as stop:
         r, used = SearchResult(stop.outcome), strategy

@@ -70,17 +70,36 @@ class Symmetry:
 
     ``trivial`` is True when the static structure already tells every object apart (no
     renaming but the identity keeps it), so orbit search would gain nothing.
+
+    ``fix_goal=True`` keeps only the renamings that also map the goal onto itself (its facts
+    become static pseudo-facts of their own): fewer merges, but the goal then holds in a node
+    exactly when it holds in every node of its class, so an orbit search over these codes is
+    complete -- it solves or proves unsolvable, never gives up on a renamed goal
+    (:attr:`exact`).  Only for goals that are conjunctions of literals (``ValueError``
+    otherwise).
     """
 
-    def __init__(self, model: GroundModel) -> None:
+    def __init__(self, model: GroundModel, *, fix_goal: bool = False) -> None:
         st = model.structure
         if st is None:
             raise ValueError("the ground model carries no structure")
+        if fix_goal and model.goal_extra:
+            raise ValueError("the goal is not a conjunction of literals")
+        #: the goal holds in a node exactly when it holds in every renaming the codes merge
+        self.exact = fix_goal
         self.n = n = len(st.objects)
         preds = sorted({p for p, _ in st.atoms} | {p for p, _ in st.static})
         pid = {p: i for i, p in enumerate(preds)}
         self.atoms: list[Atom] = [(pid[p], args) for p, args in st.atoms]
         self.static: list[Atom] = [(pid[p], args) for p, args in st.static]
+        if fix_goal:
+            # goal facts as static facts of pseudo-predicates after the real ones (positive,
+            # then negative), so renamings must keep them
+            k = len(preds)
+            self.static += [(k + self.atoms[b][0], self.atoms[b][1]) for b in _bits(model.goal_pos)]
+            self.static += [(2 * k + self.atoms[b][0], self.atoms[b][1]) for b in _bits(model.goal_neg)]
+            self.static.sort()
+            preds = preds + [f"goal+{p}" for p in preds] + [f"goal-{p}" for p in preds]
         # network elements become pseudo-facts: their position and name, over their arguments
         names: dict[str, int] = {}
         self.task_atom: list[tuple[int, tuple[int, ...]]] = []
@@ -146,7 +165,11 @@ class Symmetry:
         """True unless no renaming of the goal (types and constants kept) holds in ``state``:
         its positive facts map injectively into the state's facts, and no negative fact over
         mapped objects holds.  Formula parts of the goal are ignored (a weaker test, so a
-        False stays sound); past :data:`MATCH_BUDGET` steps the answer is True."""
+        False stays sound); past :data:`MATCH_BUDGET` steps the answer is True.  With
+        :attr:`exact` codes the question does not arise (a renaming the codes merge keeps
+        the goal): False."""
+        if self.exact:
+            return False
         index: dict[int, set[tuple[int, ...]]] = {p: set(r) for p, r in self.static_index.items()}
         for b in _bits(state):
             pb, ab = self.atoms[b]

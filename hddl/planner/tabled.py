@@ -220,6 +220,45 @@ class Tables:
             del back  # a self-referencing closure: free it without the cyclic GC
 
 
+def _adds(model: GroundModel) -> list[int]:
+    """Per task id, the facts some refinement of it may add (a bitset): for an action its
+    add effects (conditional ones included), for a compound task those of every action
+    reachable from it in the decomposition graph."""
+    out: list[int] = []
+    for a in model.actions:
+        add = a.add
+        for c in a.cond:
+            add |= c[3]
+        out.append(add)
+    out.extend(0 for _ in model.tasks)
+    changed = True
+    while changed:
+        changed = False
+        for m in model.methods:
+            r = out[m.task]
+            for st in m.subtasks:
+                r |= out[st]
+            if r != out[m.task]:
+                out[m.task] = r
+                changed = True
+    return out
+
+
+def _by_relevance(
+    methods: Sequence[tuple[int, tuple[int, ...]]], adds: list[int], unmet: int
+) -> list[tuple[int, tuple[int, ...]]]:
+    """The methods, those whose folded subtasks (all but the last, which stays in the
+    network) may add more of the unmet goal facts first; ties keep their order.  Only the
+    order changes: every method is still tried."""
+    def rel(item: tuple[int, tuple[int, ...]]) -> int:
+        r = 0
+        for u in item[1][:-1]:
+            r |= adds[u]
+        return -(r & unmet).bit_count()
+
+    return sorted(methods, key=rel)
+
+
 # a step of the search: the method at the head, its start state, the state after all its
 # subtasks but the last, and the actions settled at the head afterwards
 Step = tuple[int, int, int, list["Op"]]
@@ -292,72 +331,80 @@ def tabled_search(
     by_work = limits.by_work
     first = SLICE_CALLS if by_work else SLICE_TIME
     budget: float = first
-    # the node whose expansion is under way, and the methods folded for it so far
-    partial_for = -1
-    expansion: list[tuple[int, tuple[int, ...], list[int]]] = []
+    adds = _adds(model) if goal_pos else None
+    # nodes under expansion: their methods in the order they are tried, and the next one
+    orders: dict[int, list[tuple[int, tuple[int, ...]]]] = {}
+    cursor: dict[int, int] = {}
     try:
         while heap:
             i = heap[0][3]
             s, n = states[i], nets[i]
             rest = n[1:]
-            # the whole expansion first: a slice that runs out leaves the node on the heap,
-            # and the finished table entries make the next try faster (its time doubles, so
-            # it ends)
+            methods = orders.get(i)
+            if methods is None:
+                methods = rep.order[n[0] - na]
+                if adds is not None and len(methods) > 1:
+                    methods = _by_relevance(methods, adds, goal_pos & ~s)
+                orders[i] = methods
+                cursor[i] = 0
+            c = cursor[i]
+            mi, subs = methods[c]
+            # one method at a time (lazy expansion): a node stays at the top of the heap while
+            # its methods are tried, and a child better than it is expanded before the rest;
+            # a slice that runs out leaves the method to be tried again, and the finished
+            # table entries make the next try faster (its time doubles, so it ends)
             tables.slice_end = (tables.calls if by_work else time.monotonic()) + budget
-            if partial_for != i:
-                partial_for, expansion = i, []
-            methods = rep.order[n[0] - na]
             try:
-                # resumable: the methods already folded for this node are kept across slices
-                for mi, subs in methods[len(expansion):]:
-                    expansion.append((mi, subs, sorted(tables.fold(subs[:-1], s)) if subs else [s]))
+                mids = sorted(tables.fold(subs[:-1], s)) if subs else [s]
             except SliceOver:
                 budget *= 2
                 yield None
                 continue
             tables.slice_end = INF
-            partial_for = -1
             budget = first
-            heapq.heappop(heap)
-            limits.tick()
-            for mi, subs, mids in expansion:
-                for x in mids:
-                    settled: list[Op] = []
-                    r = rep.settle(x, subs[-1:] + rest, settled)
-                    if r is None:
+            if c + 1 < len(methods):
+                cursor[i] = c + 1
+            else:
+                heapq.heappop(heap)
+                del orders[i], cursor[i]
+                limits.tick()
+            for x in mids:
+                settled: list[Op] = []
+                r = rep.settle(x, subs[-1:] + rest, settled)
+                if r is None:
+                    continue
+                s2, n2 = r
+                limits.generated += 1
+                step: Step = (mi, s, x, settled)
+                if not n2:
+                    if model.goal_holds(s2):
+                        ops = plan_ops(i, step)
+                        if ops is None:
+                            return SearchResult(Outcome.BOUNDED, note=DEEP)
+                        return SearchResult(Outcome.SOLVED, ops)
+                    if symmetry is not None and symmetry.goal_orbit(s2):
+                        return SearchResult(Outcome.BOUNDED)
+                    continue
+                if not rep.viable(s2, n2[0]):
+                    continue
+                if symmetry is not None:
+                    # codes cost far more than a set lookup: code each node once
+                    if (s2, n2) in seen:
                         continue
-                    s2, n2 = r
-                    limits.generated += 1
-                    step: Step = (mi, s, x, settled)
-                    if not n2:
-                        if model.goal_holds(s2):
-                            ops = plan_ops(i, step)
-                            if ops is None:
-                                return SearchResult(Outcome.BOUNDED, note=DEEP)
-                            return SearchResult(Outcome.SOLVED, ops)
-                        if symmetry is not None and symmetry.goal_orbit(s2):
-                            return SearchResult(Outcome.BOUNDED)
-                        continue
-                    if not rep.viable(s2, n2[0]):
-                        continue
-                    if symmetry is not None:
-                        # codes cost far more than a set lookup: code each node once
-                        if (s2, n2) in seen:
-                            continue
-                        seen.add((s2, n2))
-                    k = node_key(s2, n2)
-                    if k in visited:
-                        continue
-                    visited.add(k)
-                    v = value(s2, n2)
-                    if v == INF:
-                        continue
-                    j = len(states)
-                    states.append(s2)
-                    nets.append(n2)
-                    parents.append(i)
-                    steps.append(step)
-                    heapq.heappush(heap, (v, len(n2), next(counter), j))
+                    seen.add((s2, n2))
+                k = node_key(s2, n2)
+                if k in visited:
+                    continue
+                visited.add(k)
+                v = value(s2, n2)
+                if v == INF:
+                    continue
+                j = len(states)
+                states.append(s2)
+                nets.append(n2)
+                parents.append(i)
+                steps.append(step)
+                heapq.heappush(heap, (v, len(n2), next(counter), j))
             yield None
     except (GiveUp, RecursionError):
         return SearchResult(Outcome.BOUNDED, note=DEEP)
