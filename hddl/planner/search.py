@@ -288,6 +288,10 @@ def _start(rep: _Rep[N], model: GroundModel) -> tuple[int, N, list[Op]] | Search
 Run = Generator[None, None, SearchResult]
 #: the search generators yield control every this many expansions (for the portfolio)
 SLICE = 256
+#: the tabled member's share of the portfolio on totally ordered models with a state goal
+TABLED_GOAL_WEIGHT = 2.0
+#: best-first search also yields every this many evaluated successors
+GEN_SLICE = 512
 
 
 def _dfs(rep: _Rep[N], model: GroundModel, limits: Limits, bound: int = 1 << 62) -> Run:
@@ -350,11 +354,14 @@ def _run(gen: Run) -> SearchResult:
             return stop.value  # type: ignore[no-any-return]
 
 
-def _portfolio(runs: dict[str, Run], limits: Limits) -> tuple[SearchResult, str]:
+def _portfolio(
+    runs: dict[str, Run], limits: Limits, weights: dict[str, float] | None = None
+) -> tuple[SearchResult, str]:
     """Interleave the searches, giving each the same CPU time (without a deadline: the same
-    number of expansions, so the run does not depend on the machine); the first that solves
-    the problem or proves it unsolvable decides.  One that gave up (BOUNDED) leaves the
-    others."""
+    number of expansions, so the run does not depend on the machine) times its weight (1 when
+    not given); the first that solves the problem or proves it unsolvable decides.  One that
+    gave up (BOUNDED) leaves the others."""
+    share = weights or {}
     spent = dict.fromkeys(runs, 0.0)
     names = "+".join(runs)
     by_work = limits.by_work
@@ -368,7 +375,7 @@ def _portfolio(runs: dict[str, Run], limits: Limits) -> tuple[SearchResult, str]
             if r.outcome != Outcome.BOUNDED:
                 return r, name
             del runs[name]
-        spent[name] += (float(limits.expanded) if by_work else time.monotonic()) - t
+        spent[name] += ((float(limits.expanded) if by_work else time.monotonic()) - t) / share.get(name, 1.0)
     return SearchResult(Outcome.BOUNDED), names
 
 
@@ -388,7 +395,7 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
     nets: list[N] = [net]
     counter = itertools.count()
     heap: list[tuple[float, int, int, int]] = [(0.0, 0, next(counter), 0)]
-    count = 0
+    count = gen = 0
     while heap:
         i = heapq.heappop(heap)[3]
         limits.tick()
@@ -397,6 +404,11 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
             yield None
         for s2, n2, ops in rep.successors(states[i], nets[i]):
             limits.generated += 1
+            gen += 1
+            if not gen % GEN_SLICE:
+                # a wide expansion (thousands of successors, each evaluated) yields too, or it
+                # would hold the portfolio for a whole slice of expansions
+                yield None
             size = rep.size(n2)
             if not size:
                 if model.goal_holds(s2):
@@ -488,7 +500,11 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
                 sym = _symmetry(model)
                 if sym is not None:
                     runs["orbit"] = _orbit(model, limits, h, sym)
-            r, used = _portfolio(runs, limits)
+            # with a state goal (the achieve-goals wrapper above all) tabled search is the
+            # one guided by the goal (a relaxed plan to it) and decides the hard cases: it
+            # gets twice the share of the others
+            weights = {"tabled": TABLED_GOAL_WEIGHT} if to and (model.goal_pos or model.goal_neg) else None
+            r, used = _portfolio(runs, limits, weights)
     except Stop as stop:
         r, used = SearchResult(stop.outcome), strategy
     if r.outcome == Outcome.BOUNDED:  # all gave up: cannot happen with an unbounded GBFS

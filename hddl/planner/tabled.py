@@ -283,7 +283,18 @@ def tabled_search(
     na = len(model.actions)
     goal_pos, goal_neg = model.goal_pos, model.goal_neg
 
+    from .heuristic import StateAware
+
+    # the relaxed plan to the goal (FF style) guides far better than counting unmet goal
+    # facts, but its infinite values (goal out of relaxed reach) prune a node for the goal
+    # itself: sound only when every node a code merges has the goal in the same relation,
+    # i.e. not under renamings that move the goal
+    goal_aware = goal_pos and (symmetry is None or symmetry.exact)
+    hs = StateAware(model) if goal_aware else None
+
     def value(s: int, net: tuple[int, ...]) -> float:
+        if hs is not None:
+            return hs(s, net) + (goal_neg & s).bit_count()
         return (
             sum(h[t] for t in net)
             + (goal_pos & ~s).bit_count()
