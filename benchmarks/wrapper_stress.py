@@ -30,6 +30,7 @@ time, expansions, which search decided) and a summary.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import random
 import statistics
@@ -42,9 +43,9 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _study import study_corpus  # noqa: E402
+from _study import study_corpus
 
-from hddl.ast import Domain, Method, Parameter, Problem, Subtask, Task, TaskNetwork, Var  # noqa: E402
+from hddl.ast import Domain, Method, Parameter, Problem, Subtask, Task, TaskNetwork, Var
 
 ROOT_COMMENT = "ROOT TASK (wrapper stress variant)"
 GOAL_SECONDS = 10.0
@@ -118,7 +119,7 @@ def _facts(towers: list[list[str]]) -> list[str]:
     facts: list[str] = []
     for tw in towers:
         facts.append(f"(on-table {tw[0]})")
-        facts.extend(f"(on {up} {down})" for down, up in zip(tw, tw[1:], strict=False))
+        facts.extend(f"(on {up} {down})" for down, up in itertools.pairwise(tw))
         facts.append(f"(clear {tw[-1]})")
     return facts
 
