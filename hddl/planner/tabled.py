@@ -47,6 +47,8 @@ DEEP = f"the tabled search gave up: a task recursion deeper than {MAX_DEPTH} lev
 SLICE_TIME = 0.05
 #: the same without a deadline, in fold and table calls (about 0.05 s of them)
 SLICE_CALLS = 2048
+#: methods tried in one turn of the search before it yields (a finished node ends a turn too)
+TURN_METHODS = 32
 
 
 class GiveUp(Exception):
@@ -346,6 +348,8 @@ def tabled_search(
     # nodes under expansion: their methods in the order they are tried, and the next one
     orders: dict[int, list[tuple[int, tuple[int, ...]]]] = {}
     cursor: dict[int, int] = {}
+    turn = 0
+    tables.slice_end = INF
     try:
         while heap:
             i = heap[0][3]
@@ -361,24 +365,29 @@ def tabled_search(
             c = cursor[i]
             mi, subs = methods[c]
             # one method at a time (lazy expansion): a node stays at the top of the heap while
-            # its methods are tried, and a child better than it is expanded before the rest;
-            # a slice that runs out leaves the method to be tried again, and the finished
-            # table entries make the next try faster (its time doubles, so it ends)
-            tables.slice_end = (tables.calls if by_work else time.monotonic()) + budget
+            # its methods are tried, and a child better than it is expanded before the rest.
+            # A turn (between yields to the portfolio) tries up to TURN_METHODS methods within
+            # one slice; a slice that runs out leaves the method to be tried again, and the
+            # finished table entries make the next try faster (its time doubles, so it ends)
+            if tables.slice_end == INF:
+                tables.slice_end = (tables.calls if by_work else time.monotonic()) + budget
             try:
                 mids = sorted(tables.fold(subs[:-1], s)) if subs else [s]
             except SliceOver:
                 budget *= 2
+                tables.slice_end = INF
+                turn = 0
                 yield None
                 continue
-            tables.slice_end = INF
             budget = first
+            turn += 1
             if c + 1 < len(methods):
                 cursor[i] = c + 1
             else:
                 heapq.heappop(heap)
                 del orders[i], cursor[i]
                 limits.tick()
+                turn = TURN_METHODS
             for x in mids:
                 settled: list[Op] = []
                 r = rep.settle(x, subs[-1:] + rest, settled)
@@ -389,6 +398,7 @@ def tabled_search(
                 step: Step = (mi, s, x, settled)
                 if not n2:
                     if model.goal_holds(s2):
+                        tables.slice_end = INF  # rebuilding the plan is not sliced
                         ops = plan_ops(i, step)
                         if ops is None:
                             return SearchResult(Outcome.BOUNDED, note=DEEP)
@@ -415,8 +425,11 @@ def tabled_search(
                 nets.append(n2)
                 parents.append(i)
                 steps.append(step)
-                heapq.heappush(heap, (v, len(n2), next(counter), j))
-            yield None
+                heapq.heappush(heap, (v, len(n2), -next(counter), j))
+            if turn >= TURN_METHODS:
+                tables.slice_end = INF
+                turn = 0
+                yield None
     except (GiveUp, RecursionError):
         return SearchResult(Outcome.BOUNDED, note=DEEP)
     return SearchResult(Outcome.UNSOLVABLE)
