@@ -24,7 +24,9 @@ as for any noTask domain, over exactly those ``k`` roots.
 Each case runs ``hddl.plan`` in a child process with a hard wall-clock limit (``--timeout`` +
 30 s) and every plan is verified with ``hddl.verify``.  The goal of issue 18 is that every case
 is decided (solved or proven unsolvable) within 10 s.  The output is a Markdown table (status,
-time, expansions, which search decided) and a summary.
+the planner's time ``PlanStats.time_total`` and the grounding's part of it, the CPU time of the
+``hddl.plan`` call -- on a shared machine the honest figure --, expansions, which search
+decided) and a summary.
 """
 
 from __future__ import annotations
@@ -182,9 +184,11 @@ def run_one(job: dict[str, Any], timeout: float) -> dict[str, Any]:
     row: dict[str, Any] = {**job, "status": "", "time": None, "nodes": None, "length": None,
                            "verified": None, "search": "", "message": ""}
     domain, problem = build(job)
+    cpu = time.process_time()
     result = hddl.plan(domain, problem, timeout=timeout)
     row.update(status=result.status.value, time=result.stats.time_total, nodes=result.stats.nodes_expanded,
-               search=result.stats.search, message=result.message)
+               search=result.stats.search, message=result.message, cpu=time.process_time() - cpu,
+               ground=result.stats.time_ground)
     if result.plan is not None:
         row["length"] = len(result.plan)
         report = hddl.verify(domain, problem, result.plan)
@@ -210,12 +214,15 @@ def _run_child(job: dict[str, Any], timeout: float) -> dict[str, Any]:
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    out = ["| domain | roots | problem | status | time (s) | expansions | decided by | plan length | verified |",
-           "| --- | ---: | --- | --- | ---: | ---: | --- | ---: | --- |"]
+    out = ["| domain | roots | problem | status | time (s) | of it grounding | CPU (s) | expansions | decided by "
+           "| plan length | verified |",
+           "| --- | ---: | --- | --- | ---: | ---: | ---: | ---: | --- | ---: | --- |"]
     for r in sorted(rows, key=lambda r: (Path(r["domain"]).stem, r["roots"], r["problem"])):
         t = "-" if r.get("time") is None else f"{float(r['time']):.2f}"
         v = "-" if r.get("verified") is None else ("yes" if r["verified"] else "NO")
-        out.append(f"| {Path(r['domain']).stem} | {r['roots']} | {r['problem']} | {r['status']} | {t} | "
+        g = "-" if r.get("ground") is None else f"{float(r['ground']):.2f}"
+        c = "-" if r.get("cpu") is None else f"{float(r['cpu']):.2f}"
+        out.append(f"| {Path(r['domain']).stem} | {r['roots']} | {r['problem']} | {r['status']} | {t} | {g} | {c} | "
                    f"{r.get('nodes') if r.get('nodes') is not None else '-'} | {r.get('search') or '-'} | "
                    f"{r.get('length') if r.get('length') is not None else '-'} | {v} |")
     return "\n".join(out)
@@ -234,6 +241,9 @@ def summary(rows: list[dict[str, Any]]) -> str:
              f"{sum(1 for r in rows if r.get('verified') is not None)}"]
     if times:
         lines.append(f"time of decided cases: median {statistics.median(times):.2f} s, max {max(times):.2f} s")
+    cpus = [float(r["cpu"]) for r in decided if r.get("cpu") is not None]
+    if cpus:
+        lines.append(f"CPU time of decided cases: median {statistics.median(cpus):.2f} s, max {max(cpus):.2f} s")
     return "\n".join(lines)
 
 

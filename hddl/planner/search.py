@@ -289,7 +289,7 @@ Run = Generator[None, None, SearchResult]
 #: the search generators yield control every this many expansions (for the portfolio)
 SLICE = 256
 #: the tabled member's share of the portfolio on totally ordered models with a state goal
-TABLED_GOAL_WEIGHT = 2.0
+TABLED_GOAL_WEIGHT = 3.0
 #: best-first search also yields every this many evaluated successors
 GEN_SLICE = 512
 

@@ -47,6 +47,8 @@ DEEP = f"the tabled search gave up: a task recursion deeper than {MAX_DEPTH} lev
 SLICE_TIME = 0.05
 #: the same without a deadline, in fold and table calls (about 0.05 s of them)
 SLICE_CALLS = 2048
+#: method orders (by relevance to the unmet goal facts) kept at a time
+ORDER_CACHE = 1024
 #: methods tried in one turn of the search before it yields (a finished node ends a turn too)
 TURN_METHODS = 32
 
@@ -345,8 +347,9 @@ def tabled_search(
     first = SLICE_CALLS if by_work else SLICE_TIME
     budget: float = first
     adds = _adds(model) if goal_pos else None
-    # nodes under expansion: their methods in the order they are tried, and the next one
-    orders: dict[int, list[tuple[int, tuple[int, ...]]]] = {}
+    # the order methods are tried in, by (head task, unmet goal facts); per node under
+    # expansion, the position of the next method to try
+    orders: dict[tuple[int, int], list[tuple[int, tuple[int, ...]]]] = {}
     cursor: dict[int, int] = {}
     turn = 0
     tables.slice_end = INF
@@ -355,14 +358,18 @@ def tabled_search(
             i = heap[0][3]
             s, n = states[i], nets[i]
             rest = n[1:]
-            methods = orders.get(i)
-            if methods is None:
-                methods = rep.order[n[0] - na]
-                if adds is not None and len(methods) > 1:
-                    methods = _by_relevance(methods, adds, goal_pos & ~s)
-                orders[i] = methods
-                cursor[i] = 0
-            c = cursor[i]
+            methods = rep.order[n[0] - na]
+            if adds is not None and len(methods) > 1:
+                # the order depends on the head and the unmet goal facts only: cached by those
+                # (bounded), not per node, as many nodes may be half expanded at a time
+                okey = (n[0], goal_pos & ~s)
+                got = orders.get(okey)
+                if got is None:
+                    if len(orders) >= ORDER_CACHE:
+                        orders.clear()
+                    got = orders[okey] = _by_relevance(methods, adds, okey[1])
+                methods = got
+            c = cursor.setdefault(i, 0)
             mi, subs = methods[c]
             # one method at a time (lazy expansion): a node stays at the top of the heap while
             # its methods are tried, and a child better than it is expanded before the rest.
@@ -385,7 +392,7 @@ def tabled_search(
                 cursor[i] = c + 1
             else:
                 heapq.heappop(heap)
-                del orders[i], cursor[i]
+                del cursor[i]
                 limits.tick()
                 turn = TURN_METHODS
             for x in mids:
