@@ -208,3 +208,31 @@ def test_stress_cases_are_decided_within_a_node_budget(
     assert r.status is expected, r.message
     if r.plan is not None:
         assert hddl.verify(d, p, r.plan).ok
+
+
+def test_symmetric_root_instances_are_folded_once() -> None:
+    """In a row of four single blocks every pair(x, y) instance is a renaming of pair(a, b):
+    orbit search folds one; the renamings that keep the goal (on a b) leave more; a tower
+    that tells the blocks apart leaves all."""
+    from hddl.planner.search import _TO
+
+    d, p = pairs(list(BLOCKS[:4]), [["a"], ["b"], ["c"], ["d"]], "(on a b)")
+    model = model_of(d, p)
+    rep = _TO(model, min_actions(model))
+    start = rep.initial(model.init, [])
+    assert start is not None
+    state, top = start
+    net = rep.order[top[0] - len(model.actions)][0][1]  # the problem's network: (achieve-goals)
+    methods = rep.order[net[0] - len(model.actions)]
+
+    def names(ms: object) -> list[str]:
+        return sorted(model.methods[mi].name for mi, _ in ms)  # type: ignore[attr-defined]
+
+    full = Symmetry(model).distinct_methods(model, state, net, methods)
+    assert len(methods) > len(full)
+    assert names(full) == sorted(set(names(methods)))  # one instance per lifted method
+    exact = Symmetry(model, fix_goal=True).distinct_methods(model, state, net, methods)
+    assert len(full) < len(exact) < len(methods)
+    bit = {name: i for i, name in enumerate(model.facts)}
+    tower = sum(1 << bit[f] for f in ("(on-table a)", "(on b a)", "(on c b)", "(on d c)", "(clear d)"))
+    assert Symmetry(model).distinct_methods(model, tower, net, methods) is methods

@@ -288,8 +288,9 @@ def _start(rep: _Rep[N], model: GroundModel) -> tuple[int, N, list[Op]] | Search
 Run = Generator[None, None, SearchResult]
 #: the search generators yield control every this many expansions (for the portfolio)
 SLICE = 256
-#: the tabled member's share of the portfolio on totally ordered models with a state goal
-TABLED_GOAL_WEIGHT = 3.0
+#: the portfolio shares (relative to 1 for DFS and GBFS) on totally ordered models with a
+#: state goal
+GOAL_WEIGHTS = {"tabled": 4.0, "orbit": 3.0}
 #: best-first search also yields every this many evaluated successors
 GEN_SLICE = 512
 
@@ -500,10 +501,11 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
                 sym = _symmetry(model)
                 if sym is not None:
                     runs["orbit"] = _orbit(model, limits, h, sym)
-            # with a state goal (the achieve-goals wrapper above all) tabled search is the
-            # one guided by the goal (a relaxed plan to it) and decides the hard cases: it
-            # gets twice the share of the others
-            weights = {"tabled": TABLED_GOAL_WEIGHT} if to and (model.goal_pos or model.goal_neg) else None
+            # with a state goal (the achieve-goals wrapper above all) tabled search, the one
+            # guided by the goal (a relaxed plan to it), and orbit search decide the hard
+            # cases (plans and reachable renamed goals; renamed goals out of reach): they get
+            # larger shares than the progression searches
+            weights = GOAL_WEIGHTS if to and (model.goal_pos or model.goal_neg) else None
             r, used = _portfolio(runs, limits, weights)
     except Stop as stop:
         r, used = SearchResult(stop.outcome), strategy

@@ -27,6 +27,8 @@ __all__ = ["Symmetry"]
 
 Atom = tuple[int, tuple[int, ...]]
 
+#: earlier methods a method is compared with (per argument colours) when dropping renamings
+MAX_REPS = 2
 #: backtracking steps the goal-orbit test may take before it answers "maybe" (sound)
 MATCH_BUDGET = 20_000
 
@@ -112,6 +114,8 @@ class Symmetry:
         self.base = _refine(_normalise(list(st.object_class)), self.static, n)
         self.trivial = len(set(self.base)) == n
         self.classes = st.object_class
+        self.index = st.index
+        self._margs: dict[int, tuple[int, ...] | None] = {}
         self._static_ids: dict[tuple[Atom, ...], int] = {}
         # the goal: positive atoms in an order where each shares objects with earlier ones
         pos = [self.atoms[b] for b in _bits(model.goal_pos)]
@@ -129,15 +133,113 @@ class Symmetry:
         for sp, sa in self.static:
             self.static_index.setdefault(sp, set()).add(sa)
 
-    def code(self, state: int, net: Sequence[int]) -> object:
-        """A code of the node: equal codes mean the nodes are renamings of each other."""
-        n = self.n
+    def _dyn(self, state: int, net: Sequence[int]) -> list[Atom]:
+        """The node as facts: the state's, and the network's elements as pseudo-facts of their
+        position and name."""
         dyn = [self.atoms[b] for b in _bits(state)]
         base = self.net_base
         k = self.n_names
         for i, t in enumerate(net):
             nid, args = self.task_atom[t]
             dyn.append((base + i * k + nid, args))
+        return dyn
+
+    def distinct_methods(
+        self,
+        model: GroundModel,
+        state: int,
+        net: Sequence[int],
+        methods: Sequence[tuple[int, tuple[int, ...]]],
+    ) -> Sequence[tuple[int, tuple[int, ...]]]:
+        """The methods of the head of the node ``(state, net)`` without those that a renaming
+        fixing the node maps from an earlier one: their successors are renamings of that one's
+        (the same codes), so a search merging by code loses nothing by skipping them.
+
+        A method is dropped only for a renaming that is checked: the permutation taking an
+        earlier method's arguments to its own (the same lifted method; objects of the same
+        class), completed on the objects involved, must map the node's facts, the static facts
+        (the goal's too under :attr:`exact`) and the network onto themselves.  Candidates are
+        the earlier methods with the same argument colours under colour refinement of the node;
+        a node whose colours tell all objects apart has no renaming but the identity and keeps
+        every method.  ``methods`` itself is returned when nothing is dropped.
+        """
+        n = self.n
+        dyn = self._dyn(state, net)
+        colors = _refine(self.base, dyn, n)
+        if len(set(colors)) == n:
+            return methods
+        facts = set(dyn)
+        facts.update(self.static)
+        touching: dict[int, list[Atom]] = {}
+        for atom in facts:
+            for a in set(atom[1]):
+                touching.setdefault(a, []).append(atom)
+        cls = self.classes
+        reps: dict[tuple[object, ...], list[tuple[int, ...]]] = {}
+        kept: list[tuple[int, tuple[int, ...]]] = []
+        for item in methods:
+            args = self._method_args(model, item[0])
+            if args is None:
+                kept.append(item)
+                continue
+            sig = (model.methods[item[0]].name, tuple([colors[a] for a in args]))
+            group = reps.setdefault(sig, [])
+            if any(self._renames(r, args, facts, touching, cls, colors) for r in group[:MAX_REPS]):
+                continue
+            group.append(args)
+            kept.append(item)
+        return methods if len(kept) == len(methods) else kept
+
+    def _method_args(self, model: GroundModel, mi: int) -> tuple[int, ...] | None:
+        got = self._margs.get(mi, False)
+        if got is False:
+            index = self.index
+            names = [key(a) for a in model.methods[mi].args]
+            got = tuple(index[x] for x in names) if all(x in index for x in names) else None
+            self._margs[mi] = got
+        return got  # type: ignore[return-value]
+
+    @staticmethod
+    def _renames(
+        one: tuple[int, ...],
+        two: tuple[int, ...],
+        facts: set[Atom],
+        touching: dict[int, list[Atom]],
+        cls: Sequence[int],
+        colors: Sequence[int],
+    ) -> bool:
+        """True when the permutation taking ``one`` to ``two`` position by position (completed
+        on the objects involved) keeps the classes and maps ``facts`` onto themselves."""
+        perm: dict[int, int] = {}
+        inv: dict[int, int] = {}
+        for x, y in zip(one, two, strict=True):
+            if perm.setdefault(x, y) != y or inv.setdefault(y, x) != x:
+                return False
+        # close the partial injection into a permutation of the objects it touches
+        heads = sorted(set(inv) - set(perm))  # images that have no image yet
+        tails = sorted(set(perm) - set(inv))  # sources that are nobody's image yet
+        for y, x in zip(heads, tails, strict=True):
+            perm[y] = x
+        for x, y in perm.items():
+            if cls[x] != cls[y] or colors[x] != colors[y]:
+                # a renaming keeps classes and (refinement being invariant) refined colours
+                return False
+        moved = [x for x, y in perm.items() if x != y]
+        seen: set[Atom] = set()
+        for x in moved:
+            for atom in touching.get(x, ()):
+                if atom in seen:
+                    continue
+                seen.add(atom)
+                image = (atom[0], tuple([perm.get(a, a) for a in atom[1]]))
+                if image not in facts:
+                    return False
+        return True
+
+    def code(self, state: int, net: Sequence[int]) -> object:
+        """A code of the node: equal codes mean the nodes are renamings of each other."""
+        n = self.n
+        dyn = self._dyn(state, net)
         colors = _refine(self.base, dyn, n)
         while True:
             k_colors = len(set(colors))

@@ -351,6 +351,8 @@ def tabled_search(
     # expansion, the position of the next method to try
     orders: dict[tuple[int, int], list[tuple[int, tuple[int, ...]]]] = {}
     cursor: dict[int, int] = {}
+    #: under symmetry, per node under expansion: its methods without renamings of each other
+    distinct: dict[int, Sequence[tuple[int, tuple[int, ...]]]] = {}
     turn = 0
     tables.slice_end = INF
     try:
@@ -358,7 +360,7 @@ def tabled_search(
             i = heap[0][3]
             s, n = states[i], nets[i]
             rest = n[1:]
-            methods = rep.order[n[0] - na]
+            methods: Sequence[tuple[int, tuple[int, ...]]] = rep.order[n[0] - na]
             if adds is not None and len(methods) > 1:
                 # the order depends on the head and the unmet goal facts only: cached by those
                 # (bounded), not per node, as many nodes may be half expanded at a time
@@ -369,6 +371,14 @@ def tabled_search(
                         orders.clear()
                     got = orders[okey] = _by_relevance(methods, adds, okey[1])
                 methods = got
+            if symmetry is not None and len(methods) > 1:
+                # methods that a renaming fixing the node maps from earlier ones: skipped
+                kept = distinct.get(i)
+                if kept is None:
+                    if len(distinct) >= ORDER_CACHE:
+                        distinct.clear()  # recomputed on demand, deterministically
+                    kept = distinct[i] = symmetry.distinct_methods(model, s, n, methods)
+                methods = kept
             c = cursor.setdefault(i, 0)
             mi, subs = methods[c]
             # one method at a time (lazy expansion): a node stays at the top of the heap while
@@ -393,6 +403,7 @@ def tabled_search(
             else:
                 heapq.heappop(heap)
                 del cursor[i]
+                distinct.pop(i, None)
                 limits.tick()
                 turn = TURN_METHODS
             for x in mids:
