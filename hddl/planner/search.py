@@ -19,9 +19,10 @@ listed under that order), so the same network reached by different interleavings
 Search (``auto``): iterative-deepening depth-first search (successors in increasing heuristic
 order, ties in method order; a network-length bound multiplied by 4 whenever it was hit)
 interleaved at equal CPU time with greedy best-first search on the state-aware heuristic and,
-on totally ordered models, with tabled progression and orbit search (:mod:`.tabled`).  The
-first that finds a plan or exhausts its space decides; exhausting the space without hitting a
-bound proves the problem unsolvable.
+on totally ordered models, with tabled progression and orbit search (:mod:`.tabled`; on
+those with a state goal, such as the achieve-goals wrapper, the tabled and orbit searches get
+larger shares, :data:`GOAL_WEIGHTS`).  The first that finds a plan or exhausts its space
+decides; exhausting the space without hitting a bound proves the problem unsolvable.
 """
 
 from __future__ import annotations

@@ -14,10 +14,15 @@ Plans are rebuilt afterwards from the tables: for each step, a method and a chai
 intermediate states is found again (a backward search over the folded layers, never using a
 (task, state, end) triple twice on one branch, so a fixpoint's cycles cannot loop it).
 
-Two searches use it (:func:`tabled_search`): greedy best-first on the number of unmet goal
-facts plus the static estimate of the network, over concrete nodes, which finds plans; and
-the same over *codes* of nodes under object symmetries (:mod:`.symmetry`), which proves
-unsolvability when no reachable class admits a renaming of the goal.
+Two searches use it (:func:`tabled_search`): greedy best-first over concrete nodes, which
+finds plans -- on the relaxed plan to the goal where there is a goal, else on unmet goal facts
+plus the static estimate of the network; ties to the newest node -- and the same over *codes*
+of nodes under object symmetries (:mod:`.symmetry`), which proves unsolvability when no
+reachable class admits a renaming of the goal, or, under the renamings that keep the goal,
+decides exactly.  Expansion is lazy: one method of the node at a time, those that may add more
+of the unmet goal facts first (for the achieve-goals wrapper: root-task instances that may
+achieve goal atoms), the node staying on the queue until every method was tried, so a better
+child is looked at before the node's other methods are folded.
 """
 
 from __future__ import annotations
@@ -276,9 +281,11 @@ def tabled_search(
 ) -> Generator[None, None, SearchResult]:
     """Greedy best-first search over tabled steps (see the module docstring).
 
-    With ``symmetry`` nodes are merged by code: the result is then SOLVED (a concrete plan
+    With ``symmetry`` nodes are merged by code, and methods that a checked renaming fixing
+    the node maps from an earlier one are skipped: the result is then SOLVED (a concrete plan
     met on the way), UNSOLVABLE (no reachable class admits a renaming of the goal) or BOUNDED
-    (some class does: nothing proven; the search stops there).
+    (some class does: nothing proven; the search stops there).  With an exact symmetry
+    (:attr:`Symmetry.exact`, renamings that keep the goal) it is never BOUNDED for that reason.
     """
     from .search import _TO, Outcome, SearchResult, _start
 
