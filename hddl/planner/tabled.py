@@ -386,6 +386,11 @@ def tabled_search(
                         distinct.clear()  # recomputed on demand, deterministically
                     kept = distinct[i] = symmetry.distinct_methods(model, s, n, methods)
                 methods = kept
+            if not methods:  # a head without refinable methods: a dead end
+                heapq.heappop(heap)
+                cursor.pop(i, None)
+                limits.tick()
+                continue
             c = cursor.setdefault(i, 0)
             mi, subs = methods[c]
             # one method at a time (lazy expansion): a node stays at the top of the heap while
