@@ -17,6 +17,10 @@ parameters of task ``a`` and one method that does ``a`` and then ``b`` (``b``'s 
 drawn from ``a``'s parameters).  The wrapper is then built by ``hddl.goals.build_goal_problem``
 as for any noTask domain, over exactly those ``k`` roots.
 
+With ``--sequences-only`` no other task is promoted and the sequence roots are built from the
+domain's own roots only, so the roots reach about what the original two reach: the proofs of
+unsolvability of the original wrapper problems, with many roots.
+
 *problems*: the four hard problems (8 blocks) and, per seed, a random 8-block and a random
 10-block problem (random towers in ``:init`` and a random complete tower configuration as the
 ``:goal``).
@@ -57,8 +61,11 @@ GOAL_SECONDS = 10.0
 # the cases
 
 
-def stress_domain(domain: Domain, k: int, seed: int) -> Domain:
-    """``domain`` with exactly ``k`` marked root tasks (see the module docstring).
+def stress_domain(domain: Domain, k: int, seed: int, *, promote: bool = True) -> Domain:
+    """``domain`` with exactly ``k`` marked root tasks (see the module docstring); with
+    ``promote=False`` the domain's other tasks stay as they are and only sequence roots are
+    added (built from the domain's own roots, so what the roots can reach stays close to
+    the original's: proofs of unsolvability with many roots).
 
     >>> from hddl.ast import Domain, Task, Parameter
     >>> d = Domain("d", tasks=(Task("root_a", (Parameter("?x"),)), Task("b", (Parameter("?y"),))))
@@ -73,7 +80,7 @@ def stress_domain(domain: Domain, k: int, seed: int) -> Domain:
     own = [t.name for t in root_tasks(domain)]
     if len(own) > k:
         raise ValueError(f"the domain {domain.name} has {len(own)} root tasks, more than {k}")
-    others = [t.name for t in domain.tasks if t.name not in own]
+    others = [t.name for t in domain.tasks if t.name not in own] if promote else []
     rng.shuffle(others)
     chosen = (own + others)[:k]
     keep = {key(n) for n in chosen}
@@ -84,7 +91,7 @@ def stress_domain(domain: Domain, k: int, seed: int) -> Domain:
         tasks.append(t)
     methods = list(domain.methods)
     by_name = {t.name: t for t in domain.tasks}
-    pool = [t.name for t in domain.tasks]
+    pool = [t.name for t in domain.tasks] if promote else list(own)
     i = 0
     while len(chosen) < k:
         i += 1
@@ -147,12 +154,13 @@ def problems(corpus: Path, seed: int) -> list[tuple[str, str]]:
     return out
 
 
-def jobs(corpus: Path, seed: int, ks: list[int], only: str | None) -> list[dict[str, Any]]:
+def jobs(corpus: Path, seed: int, ks: list[int], only: str | None, promote: bool = True) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     for domain_file in sorted((corpus / "outputs-sample").glob("blocksworld_*.hddl")):
         for k in ks:
             for name, _ in problems(corpus, seed):
-                job = {"domain": str(domain_file), "roots": k, "problem": name, "seed": seed}
+                job = {"domain": str(domain_file), "roots": k, "problem": name, "seed": seed,
+                       "promote": promote}
                 if only is None or only in _label(job):
                     out.append(job)
     return out
@@ -168,7 +176,8 @@ def build(job: dict[str, Any]) -> tuple[Domain, Problem]:
     from hddl.goals import build_goal_problem
 
     corpus = study_corpus()
-    domain = stress_domain(hddl.parse_domain(job["domain"]), int(job["roots"]), int(job["seed"]))
+    domain = stress_domain(hddl.parse_domain(job["domain"]), int(job["roots"]), int(job["seed"]),
+                           promote=bool(job.get("promote", True)))
     text = dict(problems(corpus, int(job["seed"])))[job["problem"]]
     built = build_goal_problem(domain, hddl.parse_problem(text))
     return built.domain, built.problem
@@ -253,6 +262,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=18)
     ap.add_argument("--roots", default="5,6,8", help="comma-separated numbers of root tasks")
     ap.add_argument("--only", help="run only the cases whose 'DOMAIN k=K PROBLEM' contains this text")
+    ap.add_argument("--sequences-only", action="store_true",
+                    help="add only sequence roots of the domain's own roots (no other task promoted)")
     ap.add_argument("--jobs", type=int, default=1, help="cases run at the same time")
     ap.add_argument("--out", type=Path, help="keep the rows in this JSON file (atomic rewrites)")
     ap.add_argument("--resume", action="store_true", help="skip the rows already in --out")
@@ -265,7 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     if not (corpus / "outputs-sample").is_dir():
         print(f"no study corpus at {corpus} (set HDDL_CORPORA)", file=sys.stderr)
         return 2
-    todo = jobs(corpus, args.seed, [int(x) for x in args.roots.split(",")], args.only)
+    todo = jobs(corpus, args.seed, [int(x) for x in args.roots.split(",")], args.only,
+                promote=not args.sequences_only)
     rows: list[dict[str, Any]] = []
     if args.resume and args.out is not None and args.out.is_file():
         rows = json.loads(args.out.read_text(encoding="utf-8"))

@@ -433,8 +433,49 @@ def wrapper_task_name(domain: Domain) -> str:
     return _fresh(WRAPPER_TASK, taken)
 
 
+def _sequence_roots(domain: Domain, chosen: list[Task]) -> set[str]:
+    """Keys of the root tasks whose every method is a totally ordered sequence of root tasks
+    (``(seq ?a ?b) -> (build ?a) (move ?b)``, each argument a method parameter of the
+    sub-root's parameter type): whatever such a task reaches, the wrapper reaches by doing
+    those roots one after another, so it needs no wrapper method of its own -- each such
+    method multiplies the instances every wrapper step tries, and a plan through the
+    sub-roots is as good.  By induction over refinements this holds for sequences of such
+    tasks too (a finite refinement bottoms out in roots with other methods, or in empty
+    ones, which change nothing)."""
+    roots = {key(t.name): t for t in chosen}
+    by_task: dict[str, list[Method]] = {}
+    for m in domain.methods:
+        by_task.setdefault(key(m.task), []).append(m)
+
+    def arg_fits(arg: Term, method: Method, param: Parameter) -> bool:
+        if not isinstance(arg, Var):
+            return False
+        decl = next((p for p in method.parameters if key(p.name) == key(arg.name)), None)
+        if decl is None:
+            return False
+        wanted = {key(t) for t in type_names(param.type)}
+        return "object" in wanted or {key(t) for t in type_names(decl.type)} == wanted
+
+    def pure(m: Method) -> bool:
+        net = m.network
+        if len(net.subtasks) > 1 and not net.ordered:
+            return False
+        for st in net.subtasks:
+            sub = roots.get(key(st.task))
+            if sub is None or len(st.args) != len(sub.parameters):
+                return False
+            if not all(arg_fits(a, m, p) for a, p in zip(st.args, sub.parameters, strict=True)):
+                return False
+        return True
+
+    return {k for k, t in roots.items() if by_task.get(k) and all(pure(m) for m in by_task[k])}
+
+
 def goal_domain(domain: Domain, *, roots: RootMode | str = "auto") -> Domain:
     """The domain extended with the wrapper task and its methods (the same for every problem).
+
+    A root task whose every method is a totally ordered sequence of root tasks gets no wrapper
+    method: the wrapper reaches what it reaches through those roots, one wrapper step each.
 
     Raises :class:`GoalProblemError` (H943) when the domain has no compound task.
 
@@ -458,7 +499,10 @@ def goal_domain(domain: Domain, *, roots: RootMode | str = "auto") -> Domain:
             TaskNetwork((), ordered=True),
         )
     ]
+    redundant = _sequence_roots(domain, chosen)
     for root in chosen:
+        if key(root.name) in redundant:
+            continue
         params = tuple(Parameter(p.name, p.type) for p in root.parameters)
         methods.append(
             Method(

@@ -236,3 +236,41 @@ def test_symmetric_root_instances_are_folded_once() -> None:
     bit = {name: i for i, name in enumerate(model.facts)}
     tower = sum(1 << bit[f] for f in ("(on-table a)", "(on b a)", "(on c b)", "(on d c)", "(clear d)"))
     assert Symmetry(model).distinct_methods(model, tower, net, methods) is methods
+
+
+SEQ_DOMAIN = """(define (domain seqs) (:requirements :typing :hierarchy)
+  (:types block other)
+  (:predicates (up ?b - block) (seen ?o - other))
+  (:task root_raise :parameters (?b - block))
+  (:task root_see :parameters (?o - other))
+  (:task root_both :parameters (?b - block ?o - other))
+  (:task root_loose :parameters (?b - block ?c - block))
+  (:task root_wide :parameters (?x - object))
+  (:method raise :parameters (?b - block) :task (root_raise ?b) :ordered-subtasks (lift ?b))
+  (:method see :parameters (?o - other) :task (root_see ?o) :ordered-subtasks (look ?o))
+  (:method both :parameters (?b - block ?o - other) :task (root_both ?b ?o)
+    :ordered-subtasks (and (root_raise ?b) (root_see ?o)))
+  (:method loose :parameters (?b - block ?c - block) :task (root_loose ?b ?c)
+    :subtasks (and (root_raise ?b) (root_raise ?c)))
+  (:method wide :parameters (?x - object) :task (root_wide ?x)
+    :ordered-subtasks (root_raise ?x))
+  (:action lift :parameters (?b - block) :effect (up ?b))
+  (:action look :parameters (?o - other) :effect (seen ?o)))"""
+
+
+def test_sequence_roots_get_no_wrapper_method() -> None:
+    """root_both is a totally ordered sequence of roots: the wrapper reaches what it reaches
+    through root_raise and root_see, so it gets no wrapper method; root_loose (unordered) and
+    root_wide (an argument wider than the sub-root's parameter) keep theirs."""
+    from hddl.goals import goal_domain
+
+    d = hddl.parse_domain(SEQ_DOMAIN)
+    wrapped = {m.name for m in goal_domain(d).methods}
+    assert "m-achieve-goals-root_both" not in wrapped
+    assert {"m-achieve-goals-root_raise", "m-achieve-goals-root_see", "m-achieve-goals-root_loose",
+            "m-achieve-goals-root_wide"} <= wrapped
+    pddl = ("(define (problem q) (:domain seqs) (:objects b1 b2 - block o1 - other) (:init)"
+            " (:goal (and (up b1) (up b2) (seen o1))))")
+    gd, gp = hddl.goal_domain_and_problem(d, pddl)
+    r = plan(gd, gp, timeout=None, max_nodes=BUDGET)
+    assert r.status is PlanStatus.SOLVED and r.plan is not None and hddl.verify(gd, gp, r.plan).ok
