@@ -291,7 +291,7 @@ Run = Generator[None, None, SearchResult]
 SLICE = 256
 #: the portfolio shares (relative to 1 for DFS and GBFS) on totally ordered models with a
 #: state goal
-GOAL_WEIGHTS = {"tabled": 4.0, "orbit": 3.0}
+GOAL_WEIGHTS = {"tabled": 4.0, "orbit": 4.0}
 #: best-first search also yields every this many evaluated successors
 GEN_SLICE = 512
 
