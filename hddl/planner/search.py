@@ -19,9 +19,10 @@ listed under that order), so the same network reached by different interleavings
 Search (``auto``): iterative-deepening depth-first search (successors in increasing heuristic
 order, ties in method order; a network-length bound multiplied by 4 whenever it was hit)
 interleaved at equal CPU time with greedy best-first search on the state-aware heuristic and,
-on totally ordered models, with tabled progression and orbit search (:mod:`.tabled`).  The
-first that finds a plan or exhausts its space decides; exhausting the space without hitting a
-bound proves the problem unsolvable.
+on totally ordered models, with tabled progression and orbit search (:mod:`.tabled`; on
+those with a state goal, such as the achieve-goals wrapper, the tabled and orbit searches get
+larger shares, :data:`GOAL_WEIGHTS`).  The first that finds a plan or exhausts its space
+decides; exhausting the space without hitting a bound proves the problem unsolvable.
 """
 
 from __future__ import annotations
@@ -288,6 +289,11 @@ def _start(rep: _Rep[N], model: GroundModel) -> tuple[int, N, list[Op]] | Search
 Run = Generator[None, None, SearchResult]
 #: the search generators yield control every this many expansions (for the portfolio)
 SLICE = 256
+#: the portfolio shares (relative to 1 for DFS and GBFS) on totally ordered models with a
+#: state goal
+GOAL_WEIGHTS = {"tabled": 4.0, "orbit": 4.0}
+#: best-first search also yields every this many evaluated successors
+GEN_SLICE = 512
 
 
 def _dfs(rep: _Rep[N], model: GroundModel, limits: Limits, bound: int = 1 << 62) -> Run:
@@ -350,11 +356,14 @@ def _run(gen: Run) -> SearchResult:
             return stop.value  # type: ignore[no-any-return]
 
 
-def _portfolio(runs: dict[str, Run], limits: Limits) -> tuple[SearchResult, str]:
+def _portfolio(
+    runs: dict[str, Run], limits: Limits, weights: dict[str, float] | None = None
+) -> tuple[SearchResult, str]:
     """Interleave the searches, giving each the same CPU time (without a deadline: the same
-    number of expansions, so the run does not depend on the machine); the first that solves
-    the problem or proves it unsolvable decides.  One that gave up (BOUNDED) leaves the
-    others."""
+    number of expansions, so the run does not depend on the machine) times its weight (1 when
+    not given); the first that solves the problem or proves it unsolvable decides.  One that
+    gave up (BOUNDED) leaves the others."""
+    share = weights or {}
     spent = dict.fromkeys(runs, 0.0)
     names = "+".join(runs)
     by_work = limits.by_work
@@ -368,7 +377,7 @@ def _portfolio(runs: dict[str, Run], limits: Limits) -> tuple[SearchResult, str]
             if r.outcome != Outcome.BOUNDED:
                 return r, name
             del runs[name]
-        spent[name] += (float(limits.expanded) if by_work else time.monotonic()) - t
+        spent[name] += ((float(limits.expanded) if by_work else time.monotonic()) - t) / share.get(name, 1.0)
     return SearchResult(Outcome.BOUNDED), names
 
 
@@ -388,7 +397,7 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
     nets: list[N] = [net]
     counter = itertools.count()
     heap: list[tuple[float, int, int, int]] = [(0.0, 0, next(counter), 0)]
-    count = 0
+    count = gen = 0
     while heap:
         i = heapq.heappop(heap)[3]
         limits.tick()
@@ -397,6 +406,11 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
             yield None
         for s2, n2, ops in rep.successors(states[i], nets[i]):
             limits.generated += 1
+            gen += 1
+            if not gen % GEN_SLICE:
+                # a wide expansion (thousands of successors, each evaluated) yields too, or it
+                # would hold the portfolio for a whole slice of expansions
+                yield None
             size = rep.size(n2)
             if not size:
                 if model.goal_holds(s2):
@@ -419,12 +433,28 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
     return SearchResult(Outcome.UNSOLVABLE)
 
 
-def _symmetry(model: GroundModel) -> Symmetry | None:
-    """Object symmetries worth an orbit search, or None."""
-    if model.structure is None:
+def _symmetry(model: GroundModel, *, fix_goal: bool = False) -> Symmetry | None:
+    """Object symmetries worth an orbit search (with ``fix_goal``: those that keep the goal,
+    when it is a conjunction of literals), or None."""
+    if model.structure is None or (fix_goal and model.goal_extra):
         return None
-    sym = Symmetry(model)
+    sym = Symmetry(model, fix_goal=fix_goal)
     return None if sym.trivial else sym
+
+
+def _orbit(model: GroundModel, limits: Limits, h: list[float], sym: Symmetry) -> Run:
+    """Orbit search under all renamings; when it meets a class where a renaming of the goal
+    holds (which proves nothing), orbit search again under the renamings that keep the goal,
+    which is complete (fewer merges, so it is kept for when the first gives up)."""
+    r = yield from tabled_search(model, limits, h, sym)
+    if r.outcome != Outcome.BOUNDED or r.note:
+        return r
+    exact = _symmetry(model, fix_goal=True)
+    if exact is None:
+        r.note = ("the orbit search met a state where a renaming of the goal holds, and no "
+                  "renaming keeps the goal")
+        return r
+    return (yield from tabled_search(model, limits, h, exact))
 
 
 def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> SearchResult:
@@ -455,9 +485,7 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
             if sym is None:
                 r = SearchResult(Outcome.BOUNDED, note="the orbit search found no object symmetry to use")
             else:
-                r = _run(tabled_search(model, limits, h, sym))
-                if r.outcome == Outcome.BOUNDED and not r.note:
-                    r.note = "the orbit search met a state where a renaming of the goal holds"
+                r = _run(_orbit(model, limits, h, sym))
             used = "orbit"
         elif strategy == "gbfs":
             r, used = _run(_gbfs(rep(), model, limits, h)), "gbfs"
@@ -473,8 +501,13 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
                 runs["tabled"] = tabled_search(model, limits, h)
                 sym = _symmetry(model)
                 if sym is not None:
-                    runs["orbit"] = tabled_search(model, limits, h, sym)
-            r, used = _portfolio(runs, limits)
+                    runs["orbit"] = _orbit(model, limits, h, sym)
+            # with a state goal (the achieve-goals wrapper above all) tabled search, the one
+            # guided by the goal (a relaxed plan to it), and orbit search decide the hard
+            # cases (plans and reachable renamed goals; renamed goals out of reach): they get
+            # larger shares than the progression searches
+            weights = GOAL_WEIGHTS if to and (model.goal_pos or model.goal_neg) else None
+            r, used = _portfolio(runs, limits, weights)
     except Stop as stop:
         r, used = SearchResult(stop.outcome), strategy
     if r.outcome == Outcome.BOUNDED:  # all gave up: cannot happen with an unbounded GBFS

@@ -14,10 +14,15 @@ Plans are rebuilt afterwards from the tables: for each step, a method and a chai
 intermediate states is found again (a backward search over the folded layers, never using a
 (task, state, end) triple twice on one branch, so a fixpoint's cycles cannot loop it).
 
-Two searches use it (:func:`tabled_search`): greedy best-first on the number of unmet goal
-facts plus the static estimate of the network, over concrete nodes, which finds plans; and
-the same over *codes* of nodes under object symmetries (:mod:`.symmetry`), which proves
-unsolvability when no reachable class admits a renaming of the goal.
+Two searches use it (:func:`tabled_search`): greedy best-first over concrete nodes, which
+finds plans -- on the relaxed plan to the goal where there is a goal, else on unmet goal facts
+plus the static estimate of the network; ties to the newest node -- and the same over *codes*
+of nodes under object symmetries (:mod:`.symmetry`), which proves unsolvability when no
+reachable class admits a renaming of the goal, or, under the renamings that keep the goal,
+decides exactly.  Expansion is lazy: one method of the node at a time, those that may add more
+of the unmet goal facts first (for the achieve-goals wrapper: root-task instances that may
+achieve goal atoms), the node staying on the queue until every method was tried, so a better
+child is looked at before the node's other methods are folded.
 """
 
 from __future__ import annotations
@@ -47,6 +52,10 @@ DEEP = f"the tabled search gave up: a task recursion deeper than {MAX_DEPTH} lev
 SLICE_TIME = 0.05
 #: the same without a deadline, in fold and table calls (about 0.05 s of them)
 SLICE_CALLS = 2048
+#: method orders (by relevance to the unmet goal facts) kept at a time
+ORDER_CACHE = 1024
+#: methods tried in one turn of the search before it yields (a finished node ends a turn too)
+TURN_METHODS = 32
 
 
 class GiveUp(Exception):
@@ -220,6 +229,45 @@ class Tables:
             del back  # a self-referencing closure: free it without the cyclic GC
 
 
+def _adds(model: GroundModel) -> list[int]:
+    """Per task id, the facts some refinement of it may add (a bitset): for an action its
+    add effects (conditional ones included), for a compound task those of every action
+    reachable from it in the decomposition graph."""
+    out: list[int] = []
+    for a in model.actions:
+        add = a.add
+        for c in a.cond:
+            add |= c[3]
+        out.append(add)
+    out.extend(0 for _ in model.tasks)
+    changed = True
+    while changed:
+        changed = False
+        for m in model.methods:
+            r = out[m.task]
+            for st in m.subtasks:
+                r |= out[st]
+            if r != out[m.task]:
+                out[m.task] = r
+                changed = True
+    return out
+
+
+def _by_relevance(
+    methods: Sequence[tuple[int, tuple[int, ...]]], adds: list[int], unmet: int
+) -> list[tuple[int, tuple[int, ...]]]:
+    """The methods, those whose folded subtasks (all but the last, which stays in the
+    network) may add more of the unmet goal facts first; ties keep their order.  Only the
+    order changes: every method is still tried."""
+    def rel(item: tuple[int, tuple[int, ...]]) -> int:
+        r = 0
+        for u in item[1][:-1]:
+            r |= adds[u]
+        return -(r & unmet).bit_count()
+
+    return sorted(methods, key=rel)
+
+
 # a step of the search: the method at the head, its start state, the state after all its
 # subtasks but the last, and the actions settled at the head afterwards
 Step = tuple[int, int, int, list["Op"]]
@@ -233,9 +281,11 @@ def tabled_search(
 ) -> Generator[None, None, SearchResult]:
     """Greedy best-first search over tabled steps (see the module docstring).
 
-    With ``symmetry`` nodes are merged by code: the result is then SOLVED (a concrete plan
+    With ``symmetry`` nodes are merged by code, and methods that a checked renaming fixing
+    the node maps from an earlier one are skipped: the result is then SOLVED (a concrete plan
     met on the way), UNSOLVABLE (no reachable class admits a renaming of the goal) or BOUNDED
-    (some class does: nothing proven; the search stops there).
+    (some class does: nothing proven; the search stops there).  With an exact symmetry
+    (:attr:`Symmetry.exact`, renamings that keep the goal) it is never BOUNDED for that reason.
     """
     from .search import _TO, Outcome, SearchResult, _start
 
@@ -244,7 +294,18 @@ def tabled_search(
     na = len(model.actions)
     goal_pos, goal_neg = model.goal_pos, model.goal_neg
 
+    from .heuristic import StateAware
+
+    # the relaxed plan to the goal (FF style) guides far better than counting unmet goal
+    # facts, but its infinite values (goal out of relaxed reach) prune a node for the goal
+    # itself: sound only when every node a code merges has the goal in the same relation,
+    # i.e. not under renamings that move the goal
+    goal_aware = goal_pos and (symmetry is None or symmetry.exact)
+    hs = StateAware(model) if goal_aware else None
+
     def value(s: int, net: tuple[int, ...]) -> float:
+        if hs is not None:
+            return hs(s, net) + (goal_neg & s).bit_count()
         return (
             sum(h[t] for t in net)
             + (goal_pos & ~s).bit_count()
@@ -292,67 +353,113 @@ def tabled_search(
     by_work = limits.by_work
     first = SLICE_CALLS if by_work else SLICE_TIME
     budget: float = first
+    adds = _adds(model) if goal_pos else None
+    # the order methods are tried in, by (head task, unmet goal facts); per node under
+    # expansion, the position of the next method to try
+    orders: dict[tuple[int, int], list[tuple[int, tuple[int, ...]]]] = {}
+    cursor: dict[int, int] = {}
+    #: under symmetry, per node under expansion: its methods without renamings of each other
+    distinct: dict[int, Sequence[tuple[int, tuple[int, ...]]]] = {}
+    turn = 0
+    tables.slice_end = INF
     try:
         while heap:
             i = heap[0][3]
             s, n = states[i], nets[i]
             rest = n[1:]
-            # the whole expansion first: a slice that runs out leaves the node on the heap,
-            # and the finished table entries make the next try faster (its time doubles, so
-            # it ends)
-            tables.slice_end = (tables.calls if by_work else time.monotonic()) + budget
+            methods: Sequence[tuple[int, tuple[int, ...]]] = rep.order[n[0] - na]
+            if adds is not None and len(methods) > 1:
+                # the order depends on the head and the unmet goal facts only: cached by those
+                # (bounded), not per node, as many nodes may be half expanded at a time
+                okey = (n[0], goal_pos & ~s)
+                got = orders.get(okey)
+                if got is None:
+                    if len(orders) >= ORDER_CACHE:
+                        orders.clear()
+                    got = orders[okey] = _by_relevance(methods, adds, okey[1])
+                methods = got
+            if symmetry is not None and len(methods) > 1:
+                # methods that a renaming fixing the node maps from earlier ones: skipped
+                kept = distinct.get(i)
+                if kept is None:
+                    if len(distinct) >= ORDER_CACHE:
+                        distinct.clear()  # recomputed on demand, deterministically
+                    kept = distinct[i] = symmetry.distinct_methods(model, s, n, methods)
+                methods = kept
+            if not methods:  # a head without refinable methods: a dead end
+                heapq.heappop(heap)
+                cursor.pop(i, None)
+                limits.tick()
+                continue
+            c = cursor.setdefault(i, 0)
+            mi, subs = methods[c]
+            # one method at a time (lazy expansion): a node stays at the top of the heap while
+            # its methods are tried, and a child better than it is expanded before the rest.
+            # A turn (between yields to the portfolio) tries up to TURN_METHODS methods within
+            # one slice; a slice that runs out leaves the method to be tried again, and the
+            # finished table entries make the next try faster (its time doubles, so it ends)
+            if tables.slice_end == INF:
+                tables.slice_end = (tables.calls if by_work else time.monotonic()) + budget
             try:
-                expansion = [
-                    (mi, subs, sorted(tables.fold(subs[:-1], s)) if subs else [s])
-                    for mi, subs in rep.order[n[0] - na]
-                ]
+                mids = sorted(tables.fold(subs[:-1], s)) if subs else [s]
             except SliceOver:
                 budget *= 2
+                tables.slice_end = INF
+                turn = 0
                 yield None
                 continue
-            tables.slice_end = INF
             budget = first
-            heapq.heappop(heap)
-            limits.tick()
-            for mi, subs, mids in expansion:
-                for x in mids:
-                    settled: list[Op] = []
-                    r = rep.settle(x, subs[-1:] + rest, settled)
-                    if r is None:
+            turn += 1
+            if c + 1 < len(methods):
+                cursor[i] = c + 1
+            else:
+                heapq.heappop(heap)
+                del cursor[i]
+                distinct.pop(i, None)
+                limits.tick()
+                turn = TURN_METHODS
+            for x in mids:
+                settled: list[Op] = []
+                r = rep.settle(x, subs[-1:] + rest, settled)
+                if r is None:
+                    continue
+                s2, n2 = r
+                limits.generated += 1
+                step: Step = (mi, s, x, settled)
+                if not n2:
+                    if model.goal_holds(s2):
+                        tables.slice_end = INF  # rebuilding the plan is not sliced
+                        ops = plan_ops(i, step)
+                        if ops is None:
+                            return SearchResult(Outcome.BOUNDED, note=DEEP)
+                        return SearchResult(Outcome.SOLVED, ops)
+                    if symmetry is not None and symmetry.goal_orbit(s2):
+                        return SearchResult(Outcome.BOUNDED)
+                    continue
+                if not rep.viable(s2, n2[0]):
+                    continue
+                if symmetry is not None:
+                    # codes cost far more than a set lookup: code each node once
+                    if (s2, n2) in seen:
                         continue
-                    s2, n2 = r
-                    limits.generated += 1
-                    step: Step = (mi, s, x, settled)
-                    if not n2:
-                        if model.goal_holds(s2):
-                            ops = plan_ops(i, step)
-                            if ops is None:
-                                return SearchResult(Outcome.BOUNDED, note=DEEP)
-                            return SearchResult(Outcome.SOLVED, ops)
-                        if symmetry is not None and symmetry.goal_orbit(s2):
-                            return SearchResult(Outcome.BOUNDED)
-                        continue
-                    if not rep.viable(s2, n2[0]):
-                        continue
-                    if symmetry is not None:
-                        # codes cost far more than a set lookup: code each node once
-                        if (s2, n2) in seen:
-                            continue
-                        seen.add((s2, n2))
-                    k = node_key(s2, n2)
-                    if k in visited:
-                        continue
-                    visited.add(k)
-                    v = value(s2, n2)
-                    if v == INF:
-                        continue
-                    j = len(states)
-                    states.append(s2)
-                    nets.append(n2)
-                    parents.append(i)
-                    steps.append(step)
-                    heapq.heappush(heap, (v, len(n2), next(counter), j))
-            yield None
+                    seen.add((s2, n2))
+                k = node_key(s2, n2)
+                if k in visited:
+                    continue
+                visited.add(k)
+                v = value(s2, n2)
+                if v == INF:
+                    continue
+                j = len(states)
+                states.append(s2)
+                nets.append(n2)
+                parents.append(i)
+                steps.append(step)
+                heapq.heappush(heap, (v, len(n2), -next(counter), j))
+            if turn >= TURN_METHODS:
+                tables.slice_end = INF
+                turn = 0
+                yield None
     except (GiveUp, RecursionError):
         return SearchResult(Outcome.BOUNDED, note=DEEP)
     return SearchResult(Outcome.UNSOLVABLE)
