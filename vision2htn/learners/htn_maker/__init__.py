@@ -180,25 +180,26 @@ def learn_with_report(
     report = LearnReport(full, len(session.candidates), len(merged), len(merged))
     if not opts.prune or not any(t.goal for t in trace_list):
         return report
-    # each demonstration is replayed with the most general methods first (recursive ones, then
-    # by support): 4, 8, 16, ... of them until its plan is found.  Small domains ground and
-    # search fast, and the plan then uses general methods rather than long flat ones.  Replays
-    # are depth-first: deterministic, each task's methods cheapest refinement first
+    # each demonstration is replayed first with the methods the earlier replays used (what is
+    # kept so far), then with the most general methods added (recursive ones, then by
+    # support): 4, 8, 16, ... of them until its plan is found.  Small domains ground and search
+    # fast, and the plan then uses methods already kept, or general ones, rather than long
+    # flat ones.  Every replay is bounded by search expansions, never by the clock, so what is
+    # pruned is the same on every machine and under any load
     ranked = sorted(merged, key=_generality)
     replays: list[Replay] = []
     used: set[int] = set()
     for trace in trace_list:
-        k = min(4, len(ranked))
+        k = 0 if used else min(4, len(ranked))
         while True:
             last = k >= len(ranked)
-            dom, names_k = _build(domain, task_list, ranked[:k], name)
-            r = replay(dom, annotations, [trace], timeout=opts.replay_timeout if last else opts.replay_timeout / 3,
-                       search="dfs")[0]
-            if r.status is ReplayStatus.FAILED and last:
-                r = replay(dom, annotations, [trace], timeout=opts.replay_timeout)[0]
+            chosen = [it for i, it in enumerate(ranked) if i < k or id(it) in used]
+            dom, names_k = _build(domain, task_list, chosen, name)
+            budget = opts.replay_nodes if last else opts.replay_nodes // 4
+            r = replay(dom, annotations, [trace], max_nodes=budget)[0]
             if r.status is not ReplayStatus.FAILED or last:
                 break
-            k = min(2 * k, len(ranked))
+            k = min(max(4, 2 * k), len(ranked))
         replays.append(r)
         used |= {id(names_k[m]) for m in r.methods if m in names_k}
     report.replays = replays

@@ -94,8 +94,9 @@ class HTNMakerOptions:
     #: replay every demonstration that names its goal and keep only the methods the replays
     #: use (see :mod:`.pruning`); ``False`` keeps every merged method
     prune: bool = True
-    #: the planner's time limit per replayed demonstration (seconds)
-    replay_timeout: float = 30.0
+    #: the planner's search expansions per replay of a demonstration (a node budget, not a
+    #: time limit: the learned domain must not depend on the machine's speed or load)
+    replay_nodes: int = 20_000
 
 
 @functools.cache

@@ -23,7 +23,7 @@ class ReplayStatus(str, enum.Enum):
     """How a demonstration's replay ended."""
 
     SOLVED = "solved"  # planned and verified
-    FAILED = "failed"  # unsolvable, timed out, or the plan did not verify
+    FAILED = "failed"  # unsolvable, out of nodes, or the plan did not verify
     NO_GOAL = "no-goal"  # the trace does not name its goal: nothing to replay
 
 
@@ -39,6 +39,8 @@ class Replay:
     plan_length: int | None = None
     demo_length: int = 0
     message: str = ""
+    #: the planner's search expansions (what the node budget bounds)
+    nodes: int = 0
 
 
 def demo_problem(trace: Trace, domain: Domain) -> Problem | None:
@@ -55,10 +57,14 @@ def replay(
     tasks: TaskAnnotations,
     traces: Sequence[Trace],
     *,
-    timeout: float = 30.0,
+    max_nodes: int = 20_000,
     search: str = "auto",
 ) -> list[Replay]:
-    """Plan each demonstrated problem with ``domain``; see the module documentation."""
+    """Plan each demonstrated problem with ``domain``; see the module documentation.
+
+    Each plan is bounded by ``max_nodes`` search expansions and no deadline (``hddl.plan``
+    with ``timeout=None``; the portfolio then shares expansions), so a replay's verdict and plan
+    — and so what the learner prunes — are the same on every machine and under any load."""
     out: list[Replay] = []
     for trace in traces:
         problem = demo_problem(trace, domain)
@@ -71,16 +77,18 @@ def replay(
             out.append(Replay(trace.name, ReplayStatus.FAILED, demo_length=len(trace.actions),
                               message=f"no goal problem: {exc}"))
             continue
-        result = hddl.plan(gp.domain, gp.problem, timeout=timeout, search=search)
+        result = hddl.plan(gp.domain, gp.problem, timeout=None, max_nodes=max_nodes, search=search)
+        nodes = result.stats.nodes_expanded
         if result.plan is None:
             out.append(Replay(trace.name, ReplayStatus.FAILED, demo_length=len(trace.actions),
-                              message=f"{result.status.value}: {result.message}"))
+                              message=f"{result.status.value}: {result.message}", nodes=nodes))
             continue
         report = hddl.verify(gp.domain, gp.problem, result.plan)
         if not report.ok:
             out.append(Replay(trace.name, ReplayStatus.FAILED, demo_length=len(trace.actions),
-                              message=f"the plan does not verify: {report.to_text()}"))
+                              message=f"the plan does not verify: {report.to_text()}", nodes=nodes))
             continue
         used = frozenset(d.method for d in result.plan.decompositions)
-        out.append(Replay(trace.name, ReplayStatus.SOLVED, used, len(result.plan.steps), len(trace.actions)))
+        out.append(Replay(trace.name, ReplayStatus.SOLVED, used, len(result.plan.steps), len(trace.actions),
+                          nodes=nodes))
     return out
