@@ -181,25 +181,32 @@ def learn_with_report(
     if not opts.prune or not any(t.goal for t in trace_list):
         return report
     # each demonstration is replayed first with the methods the earlier replays used (what is
-    # kept so far), then with the most general methods added (recursive ones, then by
-    # support): 4, 8, 16, ... of them until its plan is found.  Small domains ground and search
-    # fast, and the plan then uses methods already kept, or general ones, rather than long
-    # flat ones.  Every replay is bounded by search expansions, never by the clock, so what is
-    # pruned is the same on every machine and under any load
+    # kept so far), then with each task's most general methods added (by support, then
+    # shorter first): 1, 2, 4, ... per task until its plan is found.  Per task, so that a task
+    # whose methods all explain few segments (Blocksworld's make-on-table) is not crowded out
+    # by another task's many.  Small domains ground and search fast, and the plan then uses
+    # methods already kept, or general ones, rather than long flat ones.  Every replay is
+    # bounded by search expansions, never by the clock, so what is pruned is the same on every
+    # machine and under any load
     ranked = sorted(merged, key=_generality)
+    place: dict[int, int] = {}
+    seen: dict[str, int] = {}
+    for it in ranked:
+        place[id(it)] = seen[it.task] = seen.get(it.task, 0) + 1
+    widest = max(seen.values(), default=0)
     replays: list[Replay] = []
     used: set[int] = set()
     for trace in trace_list:
-        k = 0 if used else min(4, len(ranked))
+        k = 0 if used else 1
         while True:
-            last = k >= len(ranked)
-            chosen = [it for i, it in enumerate(ranked) if i < k or id(it) in used]
+            last = k >= widest
+            chosen = [it for it in ranked if place[id(it)] <= k or id(it) in used]
             dom, names_k = _build(domain, task_list, chosen, name)
             budget = opts.replay_nodes if last else opts.replay_nodes // 4
             r = replay(dom, annotations, [trace], max_nodes=budget)[0]
             if r.status is not ReplayStatus.FAILED or last:
                 break
-            k = min(max(4, 2 * k), len(ranked))
+            k = min(max(1, 2 * k), widest)
         replays.append(r)
         used |= {id(names_k[m]) for m in r.methods if m in names_k}
     report.replays = replays
@@ -213,10 +220,14 @@ def learn_with_report(
 
 
 def _generality(it: Learned) -> tuple[Any, ...]:
-    """Most general first: recursive methods (they reach beyond the demonstrated sizes), then
-    by the demonstrated segments a method explains, shorter first."""
+    """Most general first: by the demonstrated segments a method explains, then shorter first,
+    then recursive ones (they reach beyond the demonstrated sizes).  Support comes before
+    recursion: a long segment that merely contains another instance of its task (a
+    ``fetch-item`` spanning two fetches) is recursive too, but it explains one segment, and
+    ranking it first buried the short methods every plan needs (``fetch-item -> [go-to,
+    pick-up-from-pile]``) behind thirty such segments."""
     recursive = it.tail or it.task in it.steps
-    return (not recursive, -it.support, len(it.steps), _order_key(it))
+    return (-it.support, len(it.steps), not recursive, _order_key(it))
 
 
 def learn(
