@@ -11,7 +11,7 @@ import pytest
 
 import hddl
 from hddl.ast import Method, Subtask, Task, TaskNetwork, Var
-from vision2htn.learners.htn_maker import Trace, learn_with_report, trace_from_json
+from vision2htn.learners.htn_maker import ReplayStatus, Trace, learn_with_report, trace_from_json
 from vision2htn.learners.htn_maker.traces import goal_atoms
 from vision2htn.render.demos import choose_problems, make_demos
 
@@ -22,6 +22,8 @@ EXAMPLES = ROOT / "examples"
 LEVELS = ("basic", "intermediate", "hard")
 #: the reference domains' plan lengths may be exceeded by at most this factor
 PLAN_LENGTH_FACTOR = 1.5
+#: every problem of every level is demonstrated (the main job's 11 Overcooked demonstrations)
+ALL: dict[str, int | None] = dict.fromkeys(LEVELS)
 
 
 def _inputs(example: str) -> tuple[hddl.Domain, hddl.TaskAnnotations]:
@@ -37,9 +39,9 @@ def _with_goal(trace: Trace, problem: Path) -> Trace:
 @pytest.fixture(scope="module")
 def overcooked_demos(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Trace]:
     out = tmp_path_factory.mktemp("overcooked-demos")
-    make_demos(EXAMPLES / "overcooked", out=out)
+    make_demos(EXAMPLES / "overcooked", out=out, counts=ALL)
     traces: dict[str, Trace] = {}
-    for level, problem in choose_problems(EXAMPLES / "overcooked"):
+    for level, problem in choose_problems(EXAMPLES / "overcooked", ALL):
         traces[f"{level}/{problem.stem}"] = _with_goal(trace_from_json(out / level / problem.stem / "trace.json"), problem)
     return traces
 
@@ -62,24 +64,18 @@ def _solve(domain: hddl.Domain, tasks: hddl.TaskAnnotations, problem: Path) -> h
     return result
 
 
-#: learned from this demonstration alone (two soups in turn, items over two tables), the merged
-#: methods are many, the replay times out and nothing is pruned, and the planner finds no plan
-#: within 60 s: a known soundness gap of the learner (see docs/htn-maker.md)
+#: learned from this demonstration alone (two soups in turn, items handed over one table), the
+#: 51 merged methods include every segment the replay needs, yet no replay finds the plan
+#: within its node budget (the complete tabled search neither proves the 51-method domain
+#: unsolvable nor solves it within 300,000 expansions), so nothing is pruned and the planner
+#: finds no plan within 60 s either: a known gap of the learner (see docs/htn-maker.md)
 UNSOLVED_ALONE = {"intermediate/two-tables-two-soups"}
 OVERCOOKED_DEMOS = [
-    pytest.param(d, marks=pytest.mark.xfail(reason="the replay of this demo alone times out", run=False))
+    pytest.param(d, marks=pytest.mark.xfail(reason="no replay of this demo alone within its node budget", run=False))
     if d in UNSOLVED_ALONE else d
-    for d in (f"{lv}/{p.stem}" for lv, p in choose_problems(EXAMPLES / "overcooked"))
+    for d in (f"{lv}/{p.stem}" for lv, p in choose_problems(EXAMPLES / "overcooked", ALL))
 ]
-#: learned from one of these eight-block demonstrations alone, the merged methods are too many and
-#: too long for the replay to ground within its time limit, so nothing is pruned and the domain
-#: does not ground within 60 s either: a known limit of the learner (see docs/htn-maker.md)
-TOO_LARGE_ALONE = {"hard/eight-into-pairs", "hard/interleave-two-towers"}
-BLOCKSWORLD_DEMOS = [
-    pytest.param(d, marks=pytest.mark.xfail(reason="grounding the domain learned from this demo alone times out", run=False))
-    if d in TOO_LARGE_ALONE else d
-    for d in sorted(_blocksworld_demos())
-]
+BLOCKSWORLD_DEMOS = sorted(_blocksworld_demos())
 
 
 @pytest.mark.parametrize("demo", OVERCOOKED_DEMOS)
@@ -130,7 +126,8 @@ def test_overcooked_from_all_demonstrations(overcooked_demos: dict[str, Trace]) 
     report = learn_with_report(domain, tasks, list(overcooked_demos.values()))
     assert not report.unsound
     reference = hddl.parse_domain(EXAMPLES / "overcooked" / "domain.hddl")
-    # the issue's target: at most 63 methods, three times the reference's (which has 19)
+    assert len(report.replays) == 11 and all(r.status is ReplayStatus.SOLVED for r in report.replays)
+    # the issue's target: at most 63 methods, and at most three times the reference's
     assert len(report.domain.methods) <= min(63, 3 * len(reference.methods))
     _check_every_problem("overcooked", report.domain)
 

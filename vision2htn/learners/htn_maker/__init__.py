@@ -203,7 +203,7 @@ def learn_with_report(
             chosen = [it for it in ranked if place[id(it)] <= k or id(it) in used]
             dom, names_k = _build(domain, task_list, chosen, name)
             budget = opts.replay_nodes if last else opts.replay_nodes // 4
-            r = replay(dom, annotations, [trace], max_nodes=budget)[0]
+            r = replay(dom, annotations, [trace], max_nodes=budget, search=opts.replay_search)[0]
             if r.status is not ReplayStatus.FAILED or last:
                 break
             k = min(max(1, 2 * k), widest)

@@ -57,7 +57,7 @@ def replay(
     tasks: TaskAnnotations,
     traces: Sequence[Trace],
     *,
-    max_nodes: int = 20_000,
+    max_nodes: int = 80_000,
     search: str = "auto",
 ) -> list[Replay]:
     """Plan each demonstrated problem with ``domain``; see the module documentation.
