@@ -135,3 +135,23 @@ def test_overcooked_learned_from_rendered_demonstrations(tmp_path: Path) -> None
         if result.plan is not None:
             assert hddl.verify(learned, hddl.goal_problem(learned, problem, tasks=tasks), result.plan).ok
     assert all(s is hddl.PlanStatus.SOLVED for s in solved.values()), solved
+
+
+def test_replays_are_bounded_by_expansions_not_the_clock(domain: Domain, tasks: hddl.TaskAnnotations) -> None:
+    """The replay that decides what is pruned runs under a node budget: the same verdict, plan,
+    node count and learned domain on every run; a budget too small to replay with is a
+    reported soundness failure (NODE_LIMIT), and then nothing learned from the trace is pruned."""
+    from vision2htn.learners.htn_maker import ReplayStatus, learn_with_report
+
+    traces = [_trace("swap", SWAP_PLAN), _trace("tower", TOWER_PLAN)]
+    first = learn_with_report(domain, tasks, traces)
+    again = learn_with_report(domain, tasks, traces)
+    assert [r.status for r in first.replays] == [ReplayStatus.SOLVED] * 2
+    assert first.replays == again.replays and first.domain == again.domain
+    assert all(0 < r.nodes <= HTNMakerOptions().replay_nodes for r in first.replays)
+    # the tower is replayed first with what the swap's replay kept: its plan reuses them
+    assert first.kept < first.merged
+    starved = learn_with_report(domain, tasks, traces, options=HTNMakerOptions(replay_nodes=1))
+    assert [r.status for r in starved.replays] == [ReplayStatus.FAILED] * 2
+    assert all("node-limit" in r.message for r in starved.replays)
+    assert starved.kept == starved.merged  # nothing shows which methods the traces need
