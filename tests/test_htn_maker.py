@@ -154,4 +154,41 @@ def test_replays_are_bounded_by_expansions_not_the_clock(domain: Domain, tasks: 
     starved = learn_with_report(domain, tasks, traces, options=HTNMakerOptions(replay_nodes=1))
     assert [r.status for r in starved.replays] == [ReplayStatus.FAILED] * 2
     assert all("node-limit" in r.message for r in starved.replays)
-    assert starved.kept == starved.merged  # nothing shows which methods the traces need
+    # the search was starved, but each demonstration's own decomposition (built from its
+    # segments, not searched for) verified: the learned domain explains both, and pruning
+    # keeps what those decompositions use
+    assert [r.explained for r in starved.replays] == [True, True] and not starved.unsound
+    assert len(starved.unsolved) == 2
+    assert starved.kept < starved.merged
+    for trace, r in zip(traces, starved.replays, strict=True):
+        assert r.decomposition is not None
+        gp = _goal_problem(starved.domain, tasks, trace)
+        assert hddl.verify(starved.domain, gp, r.decomposition).ok
+
+
+def _goal_problem(learned: Domain, tasks: hddl.TaskAnnotations, trace: Trace) -> hddl.Problem:
+    from vision2htn.learners.htn_maker.pruning import demo_problem
+
+    problem = demo_problem(trace, learned)
+    assert problem is not None
+    return hddl.build_goal_problem(learned, problem, tasks=tasks).problem
+
+
+def test_each_demonstration_is_explained_by_its_own_decomposition(domain: Domain, tasks: hddl.TaskAnnotations) -> None:
+    """The demonstration's decomposition is built from the segments the learner recognised
+    (no search), checked by the verifier against the learned domain, and survives pruning:
+    the pruned domain still verifies it, with the demonstrated actions."""
+    from vision2htn.learners.htn_maker import learn_with_report
+
+    traces = [_trace("swap", SWAP_PLAN), _trace("tower", TOWER_PLAN)]
+    report = learn_with_report(domain, tasks, traces)
+    for trace, r in zip(traces, report.replays, strict=True):
+        assert r.explained, r.explanation
+        assert r.decomposition is not None
+        assert sorted(r.decomposition.actions) == sorted((a, tuple(x)) for a, x in trace.actions)
+        verdict = hddl.verify(report.domain, _goal_problem(report.domain, tasks, trace), r.decomposition)
+        assert verdict.ok, verdict.to_text()
+        # a method of the decomposition that pruning dropped would fail here: every method it
+        # names is in the pruned domain
+        names = {m.name for m in report.domain.methods}
+        assert {d.method for d in r.decomposition.decompositions} <= names

@@ -66,17 +66,10 @@ def _solve(domain: hddl.Domain, tasks: hddl.TaskAnnotations, problem: Path) -> h
     return result
 
 
-#: learned from this demonstration alone (two soups in turn, items handed over one table), the
-#: 51 merged methods include every segment the replay needs, yet no replay finds the plan
-#: within its node budget (the complete tabled search neither proves the 51-method domain
-#: unsolvable nor solves it within 300,000 expansions), so nothing is pruned and the planner
-#: finds no plan within 60 s either: a known gap of the learner (see docs/htn-maker.md)
-UNSOLVED_ALONE = {"intermediate/two-tables-two-soups"}
-OVERCOOKED_DEMOS = [
-    pytest.param(d, marks=pytest.mark.xfail(reason="no replay of this demo alone within its node budget", run=False))
-    if d in UNSOLVED_ALONE else d
-    for d in (f"{lv}/{p.stem}" for lv, p in choose_problems(EXAMPLES / "overcooked", ALL))
-]
+OVERCOOKED_DEMOS = [f"{lv}/{p.stem}" for lv, p in choose_problems(EXAMPLES / "overcooked", ALL)]
+#: demonstrations whose own decomposition is not yet built from their segments when learned
+#: with all 11 (their replays' searches solve them; see docs/htn-maker.md)
+NOT_EXPLAINED = {"intermediate/handover-both-ways", "hard/three-agents-line"}
 BLOCKSWORLD_DEMOS = sorted(_blocksworld_demos())
 
 
@@ -129,6 +122,14 @@ def test_overcooked_from_all_demonstrations(overcooked_demos: dict[str, Trace]) 
     assert not report.unsound
     reference = hddl.parse_domain(EXAMPLES / "overcooked" / "domain.hddl")
     assert len(report.replays) == 11 and all(r.status is ReplayStatus.SOLVED for r in report.replays)
+    # the demonstrations' own decompositions, built from their segments, verify against the
+    # pruned domain: it explains them whatever a search finds
+    explained = {name for name, r in zip(overcooked_demos, report.replays, strict=True) if r.explained}
+    assert explained == set(overcooked_demos) - NOT_EXPLAINED
+    for name, r in zip(overcooked_demos, report.replays, strict=True):
+        if r.decomposition is not None:
+            gp = hddl.goal_problem(report.domain, EXAMPLES / "overcooked" / "problems" / f"{name}.pddl", tasks=tasks)
+            assert hddl.verify(report.domain, gp, r.decomposition).ok, name
     # the issue's target: at most 63 methods, and at most three times the reference's
     assert len(report.domain.methods) <= min(63, 3 * len(reference.methods))
     _check_every_problem("overcooked", report.domain)
@@ -139,6 +140,8 @@ def test_blocksworld_from_the_basic_demonstrations() -> None:
     basic = [t for name, t in _blocksworld_demos().items() if name.startswith("basic/")]
     report = learn_with_report(domain, tasks, basic)
     assert len(report.domain.methods) < 63  # the learner before generalisation: 63
+    # every demonstration explained by its own decomposition, verified with the pruned domain
+    assert all(r.explained for r in report.replays), [r.explanation for r in report.replays]
     _check_every_problem("blocksworld", report.domain)
 
 

@@ -24,14 +24,16 @@ A base method per task (precondition: the task's effect, no subtasks) ends recur
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hddl.ast import Domain, Method, Task, TaskAnnotations, TaskNetwork, Var, key
+from hddl.ast import Domain, Method, Plan, Task, TaskAnnotations, TaskNetwork, Var, key
 
-from .extraction import HTNMakerOptions, Session
+from .explanation import Explanation, explain
+from .extraction import Candidate, HTNMakerOptions, Session
 from .generalise import Learned, merge, tail_recursive
 from .lifting import lift
 from .pruning import Replay, ReplayStatus, replay
@@ -39,6 +41,7 @@ from .traces import LearnerError, Trace, trace_from_json
 
 __all__ = [
     "LEARNER",
+    "Explanation",
     "HTNMakerLearner",
     "HTNMakerOptions",
     "LearnReport",
@@ -68,7 +71,20 @@ class LearnReport:
 
     @property
     def unsound(self) -> list[Replay]:
-        """Demonstrations that named their goal and that the learned domain did not solve."""
+        """Demonstrations that named their goal and that the learned domain neither explains
+        (their own decomposition did not verify) nor solved by search."""
+        return [r for r in self.replays if r.status is ReplayStatus.FAILED and not r.explained]
+
+    @property
+    def unexplained(self) -> list[Replay]:
+        """Demonstrations that named their goal and whose own decomposition (built from the
+        segments the learner recognised) did not verify against the learned domain."""
+        return [r for r in self.replays if r.status is not ReplayStatus.NO_GOAL and not r.explained]
+
+    @property
+    def unsolved(self) -> list[Replay]:
+        """Demonstrations that named their goal and that the replay's search did not solve
+        within its node budget (they may still be explained)."""
         return [r for r in self.replays if r.status is ReplayStatus.FAILED]
 
 
@@ -167,16 +183,18 @@ def learn_with_report(
     trace_list = list(traces)
     session = Session(domain, task_list, opts)
     items: list[Learned] = []
+    segments: list[list[Candidate]] = []
     for trace in trace_list:
         before = len(session.candidates)
         session.run_trace(trace)
-        items.extend(Learned.make(lift(c, domain, trace.objects), c) for c in session.candidates[before:])
+        segments.append(session.candidates[before:])
+        items.extend(Learned.make(lift(c, domain, trace.objects), c) for c in segments[-1])
     optional = {key(t.name): t for t in task_list if t.effect is not None} if opts.generalise else {}
     merged = merge(items, optional, reorder=opts.generalise)
     if opts.generalise:
         twins = [t for t in (tail_recursive(it, optional) for it in merged) if t is not None]
         merged = merge([*twins, *merged], optional, reorder=True)
-    full, _ = _build(domain, task_list, merged, name)
+    full, full_names = _build(domain, task_list, merged, name)
     report = LearnReport(full, len(session.candidates), len(merged), len(merged))
     if not opts.prune or not any(t.goal for t in trace_list):
         return report
@@ -196,7 +214,16 @@ def learn_with_report(
     widest = max(seen.values(), default=0)
     replays: list[Replay] = []
     used: set[int] = set()
-    for trace in trace_list:
+    # which merged method explains each candidate segment: the demonstrations' own
+    # decompositions are built from these (see .explanation)
+    hosts = {id(c): it for it in merged for c in it.grounds}
+    for trace, cands in zip(trace_list, segments, strict=True):
+        # first the demonstration's own decomposition, checked by the verifier: when it
+        # verifies, its methods explain the demonstration whatever a search finds, so they are
+        # kept, and the replay below starts from them
+        expl = explain(trace, cands, hosts, full, full_names, annotations)
+        if expl.ok:
+            used |= {id(it) for it in expl.items}
         k = 0 if used else 1
         while True:
             last = k >= widest
@@ -207,16 +234,29 @@ def learn_with_report(
             if r.status is not ReplayStatus.FAILED or last:
                 break
             k = min(max(1, 2 * k), widest)
+        r = dataclasses.replace(r, explained=expl.ok, explanation=expl.message,
+                                decomposition=expl.plan if expl.ok else None)
         replays.append(r)
         used |= {id(names_k[m]) for m in r.methods if m in names_k}
-    report.replays = replays
-    solved = {r.trace for r in replays if r.status is ReplayStatus.SOLVED}
-    # a trace whose replay failed or that names no goal keeps every method learned from it:
-    # nothing shows which of them it needs
+    solved = {r.trace for r in replays if r.status is ReplayStatus.SOLVED or r.explained}
+    # a trace that was neither solved nor explained, or that names no goal, keeps every method
+    # learned from it: nothing shows which of them it needs
     kept = [it for it in merged if id(it) in used or {_trace_of(s) for s in it.sources} - solved]
-    report.domain, _ = _build(domain, task_list, kept, name)
+    report.domain, kept_names = _build(domain, task_list, kept, name)
+    # the explanations' decompositions, renamed to the pruned domain's method names (methods
+    # are numbered per task, so pruning renames them)
+    rename = {old: new for new, it in kept_names.items() for old, it2 in full_names.items() if it2 is it}
+    report.replays = [
+        dataclasses.replace(r, decomposition=_renamed(r.decomposition, rename)) if r.decomposition else r
+        for r in replays
+    ]
     report.kept = len(kept)
     return report
+
+
+def _renamed(plan: Plan, rename: dict[str, str]) -> Plan:
+    return dataclasses.replace(plan, decompositions=tuple(
+        dataclasses.replace(d, method=rename.get(d.method, d.method)) for d in plan.decompositions))
 
 
 def _generality(it: Learned) -> tuple[Any, ...]:

@@ -57,6 +57,10 @@ class Instance:
     args: tuple[str, ...]
     start: int
     end: int
+    #: what the demonstrated segment needed at its start (its candidate's regressed
+    #: precondition): more than the task's annotated precondition promises -- the cook at the
+    #: pile before fetching from it -- and what judges its independence of other steps
+    needs: frozenset[Literal] = field(default=frozenset(), compare=False)
 
 
 @dataclass
@@ -155,7 +159,7 @@ class Session:
                 for args in self._groundings(task, sch, states[j], states[j - 1]):
                     for cand in self._regress(task, args, j, trace, sch, states, step_info, instances):
                         self.candidates.append(cand)
-                        inst = Instance(task, args, cand.start, j)
+                        inst = Instance(task, args, cand.start, j, cand.pre)
                         if inst not in instances:
                             instances.append(inst)
 
@@ -297,8 +301,11 @@ class Session:
                         supplied_by |= {(False, q, a) for q, a in before - after}
                     if action_opt is not None and needed & supplied <= supplied_by:
                         wraps_action = True
+                    # its needs for independence are what its segment needed, not only the
+                    # annotation: a fetch from a pile needs the cook there, so a walk away
+                    # from the pile does not commute with it (see generalise._independent)
                     st = Step(inst.task.name, inst.args, True, inst.start, inst.end,
-                              ipre, frozenset(supplied_by))
+                              ipre | inst.needs, frozenset(supplied_by))
                     opts.append((st, (needed - supplied_by) | ipre))
             if action_opt is not None and not (self.options.prefer_tasks and wraps_action):
                 opts.insert(0, action_opt)

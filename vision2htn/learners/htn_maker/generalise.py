@@ -71,6 +71,9 @@ class Learned:
     sources: list[str] = field(default_factory=list)
     #: made by :func:`tail_recursive` (declared before the method it was made from)
     tail: bool = False
+    #: the ground candidate segments this method explains (its own and the ones it absorbed):
+    #: what :mod:`.explanation` builds the demonstrations' own decompositions from
+    grounds: list[Candidate] = field(default_factory=list)
 
     @classmethod
     def make(cls, method: Method, ground: Candidate | None = None) -> Learned:
@@ -83,11 +86,13 @@ class Learned:
             ground,
             1,
             src,
+            grounds=[ground] if ground is not None else [],
         )
 
     def absorb(self, other: Learned) -> None:
         self.support += other.support
         self.sources.extend(s for s in other.sources if s not in self.sources)
+        self.grounds.extend(other.grounds)
 
 
 def _is_var(term: str) -> bool:

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import hddl
-from hddl.ast import And, Domain, Parameter, Problem, TaskAnnotations
+from hddl.ast import And, Domain, Parameter, Plan, Problem, TaskAnnotations
 
 from .traces import Trace
 
@@ -41,6 +41,14 @@ class Replay:
     message: str = ""
     #: the planner's search expansions (what the node budget bounds)
     nodes: int = 0
+    #: the demonstration's own decomposition (built from the learner's segments, see
+    #: :mod:`.explanation`) verified against the learned domain, whatever the search found
+    explained: bool = False
+    #: why it did not verify (empty when it did)
+    explanation: str = ""
+    #: that decomposition (plan and decomposition lines, over the learned domain's method
+    #: names) when it verified
+    decomposition: Plan | None = None
 
 
 def demo_problem(trace: Trace, domain: Domain) -> Problem | None:
