@@ -175,3 +175,28 @@ def test_overcooked_basic_demonstrations_solve_basic_and_show_no_handover(overco
             gd, gp = hddl.goal_domain_and_problem(flat, problem)
             assert hddl.plan(gd, gp, timeout=None, max_nodes=BUDGET).status is hddl.PlanStatus.UNSOLVABLE, problem.name
             assert _solve(report.domain, tasks, problem).status is hddl.PlanStatus.UNSOLVABLE, problem.name
+
+
+#: the handover actions of the Overcooked domain (examples/overcooked/domain.pddl)
+HANDOVER = ["drop-off-to-table", "pick-up-from-table"]
+
+
+def test_overcooked_basic_domain_task_insertion_names_the_missing_handover(overcooked_demos: dict[str, Trace]) -> None:
+    """Issue 17: from the basic demonstrations alone, task insertion on an intermediate
+    problem.  No plan inserts at most 6 actions (proven: the insertion search exhausts its
+    space within the node budget): every learned ``deliver-dish`` method has one cook pour the
+    soup and deliver it, and no ``fetch-item`` method takes an item from a table, so no few
+    inserted actions bridge the two cooks' kitchens.  What is missing is named by the semantic
+    stage's finding on the same domain: the primitive actions no method uses are exactly the
+    handovers (see docs/htn-maker.md for every intermediate and hard problem)."""
+    from vision2htn.learning.semantic import unused_actions
+
+    domain, tasks = _inputs("overcooked")
+    basic = [t for name, t in overcooked_demos.items() if name.startswith("basic/")]
+    learned = learn_with_report(domain, tasks, basic).domain
+    assert sorted(unused_actions(learned)) == HANDOVER
+    problem = EXAMPLES / "overcooked" / "problems" / "intermediate" / "handover-dish.pddl"
+    gp = hddl.goal_problem(learned, problem, tasks=tasks)
+    result = hddl.plan(learned, gp, timeout=None, max_nodes=100_000, insertion=True, max_insertions=6)
+    assert result.status is hddl.PlanStatus.UNSOLVABLE, result.message
+    assert "within 6 inserted actions" in result.message
