@@ -1,5 +1,5 @@
 """The demonstration's own decomposition: built from the segments the learner recognised, not
-searched for.
+searched for by a planner.
 
 The regression knows, by construction, which candidate segment explains each task instance of
 a trace, and merging knows which learned method took over each candidate.  So a demonstration
@@ -7,7 +7,9 @@ whose goal is known can be explained without search: each task of the goal probl
 network is refined by the method that explains the segment achieving it in the trace, bound to
 the segment's objects; its subtasks are the segment's actions and the recognised task instances
 it used (each explained the same way), and an optional subtask of a merged method (its effect
-already held) is refined by the task's base method.  The result — the plan of those actions in
+already held) is refined by the task's base method.  The choices (which segment of an
+instance, which alignment of a merged method) are tried depth first with backtracking, bounded
+(``_MAX_ATTEMPTS``), tracking the state of the actions placed so far.  The result — the plan of those actions in
 decomposition order and the decomposition — is checked by :func:`hddl.verify` against the
 learned domain: when it verifies, the domain provably explains the demonstration, whatever a
 planner's search would find within its budget, and the methods it uses must be kept by pruning.
