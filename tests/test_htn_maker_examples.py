@@ -8,10 +8,11 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 import hddl
 from hddl.ast import Method, Subtask, Task, TaskNetwork, Var
-from vision2htn.learners.htn_maker import Trace, learn_with_report, trace_from_json
+from vision2htn.learners.htn_maker import ReplayStatus, Trace, learn_with_report, trace_from_json
 from vision2htn.learners.htn_maker.traces import goal_atoms
 from vision2htn.render.demos import choose_problems, make_demos
 
@@ -22,6 +23,8 @@ EXAMPLES = ROOT / "examples"
 LEVELS = ("basic", "intermediate", "hard")
 #: the reference domains' plan lengths may be exceeded by at most this factor
 PLAN_LENGTH_FACTOR = 1.5
+#: every problem of every level is demonstrated (the main job's 11 Overcooked demonstrations)
+ALL: dict[str, int | None] = dict.fromkeys(LEVELS)
 
 
 def _inputs(example: str) -> tuple[hddl.Domain, hddl.TaskAnnotations]:
@@ -37,9 +40,9 @@ def _with_goal(trace: Trace, problem: Path) -> Trace:
 @pytest.fixture(scope="module")
 def overcooked_demos(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Trace]:
     out = tmp_path_factory.mktemp("overcooked-demos")
-    make_demos(EXAMPLES / "overcooked", out=out)
+    make_demos(EXAMPLES / "overcooked", out=out, counts=ALL)
     traces: dict[str, Trace] = {}
-    for level, problem in choose_problems(EXAMPLES / "overcooked"):
+    for level, problem in choose_problems(EXAMPLES / "overcooked", ALL):
         traces[f"{level}/{problem.stem}"] = _with_goal(trace_from_json(out / level / problem.stem / "trace.json"), problem)
     return traces
 
@@ -55,31 +58,19 @@ def _blocksworld_demos() -> dict[str, Trace]:
 
 def _solve(domain: hddl.Domain, tasks: hddl.TaskAnnotations, problem: Path) -> hddl.PlanResult:
     gp = hddl.goal_problem(domain, problem, tasks=tasks)
-    result = hddl.plan(domain, gp, timeout=60)
+    # a node budget, not the clock: the verdict and the plan are the same under any load
+    result = hddl.plan(domain, gp, timeout=None, max_nodes=BUDGET)
     if result.plan is not None:
         report = hddl.verify(domain, gp, result.plan)
         assert report.ok, f"{problem.name}: the plan does not verify:\n{report.to_text()}"
     return result
 
 
-#: learned from this demonstration alone (two soups in turn, items over two tables), the merged
-#: methods are many, the replay times out and nothing is pruned, and the planner finds no plan
-#: within 60 s: a known soundness gap of the learner (see docs/htn-maker.md)
-UNSOLVED_ALONE = {"intermediate/two-tables-two-soups"}
-OVERCOOKED_DEMOS = [
-    pytest.param(d, marks=pytest.mark.xfail(reason="the replay of this demo alone times out", run=False))
-    if d in UNSOLVED_ALONE else d
-    for d in (f"{lv}/{p.stem}" for lv, p in choose_problems(EXAMPLES / "overcooked"))
-]
-#: learned from one of these eight-block demonstrations alone, the merged methods are too many and
-#: too long for the replay to ground within its time limit, so nothing is pruned and the domain
-#: does not ground within 60 s either: a known limit of the learner (see docs/htn-maker.md)
-TOO_LARGE_ALONE = {"hard/eight-into-pairs", "hard/interleave-two-towers"}
-BLOCKSWORLD_DEMOS = [
-    pytest.param(d, marks=pytest.mark.xfail(reason="grounding the domain learned from this demo alone times out", run=False))
-    if d in TOO_LARGE_ALONE else d
-    for d in sorted(_blocksworld_demos())
-]
+OVERCOOKED_DEMOS = [f"{lv}/{p.stem}" for lv, p in choose_problems(EXAMPLES / "overcooked", ALL)]
+#: demonstrations whose own decomposition is not yet built from their segments when learned
+#: with all 11 (their replays' searches solve them; see docs/htn-maker.md)
+NOT_EXPLAINED = {"intermediate/handover-both-ways", "hard/three-agents-line"}
+BLOCKSWORLD_DEMOS = sorted(_blocksworld_demos())
 
 
 @pytest.mark.parametrize("demo", OVERCOOKED_DEMOS)
@@ -130,7 +121,16 @@ def test_overcooked_from_all_demonstrations(overcooked_demos: dict[str, Trace]) 
     report = learn_with_report(domain, tasks, list(overcooked_demos.values()))
     assert not report.unsound
     reference = hddl.parse_domain(EXAMPLES / "overcooked" / "domain.hddl")
-    # the issue's target: at most 63 methods, three times the reference's (which has 19)
+    assert len(report.replays) == 11 and all(r.status is ReplayStatus.SOLVED for r in report.replays)
+    # the demonstrations' own decompositions, built from their segments, verify against the
+    # pruned domain: it explains them whatever a search finds
+    explained = {name for name, r in zip(overcooked_demos, report.replays, strict=True) if r.explained}
+    assert explained == set(overcooked_demos) - NOT_EXPLAINED
+    for name, r in zip(overcooked_demos, report.replays, strict=True):
+        if r.decomposition is not None:
+            gp = hddl.goal_problem(report.domain, EXAMPLES / "overcooked" / "problems" / f"{name}.pddl", tasks=tasks)
+            assert hddl.verify(report.domain, gp, r.decomposition).ok, name
+    # the issue's target: at most 63 methods, and at most three times the reference's
     assert len(report.domain.methods) <= min(63, 3 * len(reference.methods))
     _check_every_problem("overcooked", report.domain)
 
@@ -140,6 +140,8 @@ def test_blocksworld_from_the_basic_demonstrations() -> None:
     basic = [t for name, t in _blocksworld_demos().items() if name.startswith("basic/")]
     report = learn_with_report(domain, tasks, basic)
     assert len(report.domain.methods) < 63  # the learner before generalisation: 63
+    # every demonstration explained by its own decomposition, verified with the pruned domain
+    assert all(r.explained for r in report.replays), [r.explanation for r in report.replays]
     _check_every_problem("blocksworld", report.domain)
 
 
@@ -171,5 +173,30 @@ def test_overcooked_basic_demonstrations_solve_basic_and_show_no_handover(overco
     for level in ("intermediate", "hard"):
         for problem in sorted((EXAMPLES / "overcooked" / "problems" / level).glob("*.pddl")):
             gd, gp = hddl.goal_domain_and_problem(flat, problem)
-            assert hddl.plan(gd, gp, timeout=60).status is hddl.PlanStatus.UNSOLVABLE, problem.name
+            assert hddl.plan(gd, gp, timeout=None, max_nodes=BUDGET).status is hddl.PlanStatus.UNSOLVABLE, problem.name
             assert _solve(report.domain, tasks, problem).status is hddl.PlanStatus.UNSOLVABLE, problem.name
+
+
+#: the handover actions of the Overcooked domain (examples/overcooked/domain.pddl)
+HANDOVER = ["drop-off-to-table", "pick-up-from-table"]
+
+
+def test_overcooked_basic_domain_task_insertion_names_the_missing_handover(overcooked_demos: dict[str, Trace]) -> None:
+    """Issue 17: from the basic demonstrations alone, task insertion on an intermediate
+    problem.  No plan inserts at most 6 actions (proven: the insertion search exhausts its
+    space within the node budget): every learned ``deliver-dish`` method has one cook pour the
+    soup and deliver it, and no ``fetch-item`` method takes an item from a table, so no few
+    inserted actions bridge the two cooks' kitchens.  What is missing is named by the semantic
+    stage's finding on the same domain: the primitive actions no method uses are exactly the
+    handovers (see docs/htn-maker.md for every intermediate and hard problem)."""
+    from vision2htn.learning.semantic import unused_actions
+
+    domain, tasks = _inputs("overcooked")
+    basic = [t for name, t in overcooked_demos.items() if name.startswith("basic/")]
+    learned = learn_with_report(domain, tasks, basic).domain
+    assert sorted(unused_actions(learned)) == HANDOVER
+    problem = EXAMPLES / "overcooked" / "problems" / "intermediate" / "handover-dish.pddl"
+    gp = hddl.goal_problem(learned, problem, tasks=tasks)
+    result = hddl.plan(learned, gp, timeout=None, max_nodes=100_000, insertion=True, max_insertions=6)
+    assert result.status is hddl.PlanStatus.UNSOLVABLE, result.message
+    assert "within 6 inserted actions" in result.message
