@@ -347,11 +347,54 @@ class Concurrency(_Model):
 
 
 class EvaluationSettings(_Model):
+    """The ``[evaluation]`` table: how each cell's domain is evaluated (``vision2htn.evaluate``).
+
+    ``max_nodes`` is the search budget per problem (NODE_LIMIT when used up); with
+    ``timeout = 0`` there is no deadline and each verdict is the same on every machine.
+    ``memory_mb``: the memory each planner run may add to its worker (MEMOUT).
+
+    >>> EvaluationSettings(timeout=0, max_nodes=100_000).deadline
+    >>> try:
+    ...     EvaluationSettings(timeout=0)
+    ... except ValidationError as exc:
+    ...     print(exc.errors()[0]["msg"])
+    Value error, timeout = 0 (no deadline) needs max_nodes, a search budget
+    """
+
     planner: Literal["embedded", "panda"] = "embedded"
-    timeout: float = Field(default=60.0, gt=0)
+    #: seconds per problem; 0: no deadline (with ``max_nodes`` only)
+    timeout: float = Field(default=60.0, ge=0)
     roots: Literal["auto", "marked", "top", "all"] = "auto"
     #: planner processes per evaluation (default: the CPU count)
     jobs: int | None = Field(default=None, ge=1)
+    #: planner expansions per problem (NODE_LIMIT when used up; None: no budget)
+    max_nodes: int | None = Field(default=None, ge=1)
+    #: MiB each planner run may add to its worker's memory (MEMOUT; None: no limit)
+    memory_mb: int | None = Field(default=None, ge=1)
+
+    @model_validator(mode="after")
+    def _limits(self) -> EvaluationSettings:
+        if self.timeout == 0 and self.max_nodes is None:
+            raise ValueError("timeout = 0 (no deadline) needs max_nodes, a search budget")
+        if self.max_nodes is not None and self.planner != "embedded":
+            raise ValueError("max_nodes is the embedded planner's search budget; "
+                             f"planner = {self.planner!r} has only a timeout")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # the limits added later appear only when set, so run-folder digests of configs
+        # without them stay the same
+        data: dict[str, Any] = handler(self)
+        return {k: v for k, v in data.items() if v is not None or k not in _NEW_EVALUATION_FIELDS}
+
+    @property
+    def deadline(self) -> float | None:
+        """The deadline per problem for ``vision2htn.evaluate`` (None: none)."""
+        return self.timeout if self.timeout > 0 else None
+
+
+_NEW_EVALUATION_FIELDS = frozenset({"max_nodes", "memory_mb"})
 
 
 #: keys of ``[learn]`` that each cell sets itself, and where they belong instead

@@ -83,6 +83,8 @@ class ProblemStatus(str, enum.Enum):
     UNSOLVABLE = "unsolvable"
     TIMEOUT = "timeout"
     MEMOUT = "memout"
+    #: the planner used up its search budget (``max_nodes`` expansions) without a verdict
+    NODE_LIMIT = "node-limit"
     #: the planner failed (or its process died); see ``message``
     ERROR = "error"
     #: the PDDL problem itself is flawed; not counted against the domain
@@ -202,13 +204,28 @@ class Evaluation(_Model):
 
     domain: DomainSummary
     planner: str
-    timeout: float
+    #: seconds per problem; ``None``: no deadline (the search budget ``max_nodes`` alone)
+    timeout: float | None
     roots: str
     results: list[ProblemResult]
     sets: list[SetSummary]
     wall: float = 0.0
     #: the bound K of ``--distance`` (None: distances not computed)
     distance: int | None = None
+    #: the search budget per problem (planner expansions; None: none)
+    max_nodes: int | None = None
+
+    def limits(self) -> str:
+        """The per-problem limits in words: ``"timeout 60 s"``, ``"500000 nodes"``, both.
+
+        >>> Evaluation(domain=DomainSummary(name="d", file=None, digest="", parsed=True,
+        ...            valid=True), planner="embedded", timeout=None, roots="auto", results=[],
+        ...            sets=[], max_nodes=500000).limits()
+        '500000 nodes, no deadline'
+        """
+        parts = [f"{self.max_nodes} nodes"] if self.max_nodes is not None else []
+        parts.append(f"timeout {self.timeout:g} s" if self.timeout is not None else "no deadline")
+        return ", ".join(parts)
 
     def mean_distance(self, level: str) -> float | None:
         """The mean task-insertion distance on a problem set (``None`` when not computed)."""
@@ -386,7 +403,8 @@ class _Job:
     pddl_file: str | None
     roots: str
     planner: str
-    timeout: float
+    #: seconds; None: no deadline (``max_nodes`` bounds the run)
+    timeout: float | None
     memory_mb: int | None
     #: the domain is invalid: only check whether the problem is flawed
     check_only: bool
@@ -395,6 +413,8 @@ class _Job:
     distance: int | None = None
     #: "error": undeclared objects make a problem flawed; "declare": declared, with a warning
     undeclared: Literal["error", "declare"] = "declare"
+    #: the search budget of each planner run (expansions; None: none)
+    max_nodes: int | None = None
 
 
 _CACHE: dict[tuple[str, str], Any] = {}
@@ -459,10 +479,17 @@ def _run_planner(job: _Job, domain: Any, problem: Any,
     if job.planner == "panda":
         panda = importlib.import_module("hddl.backends.panda")
         return panda.plan(domain, problem, timeout=limit)  # type: ignore[no-any-return]
-    kwargs: dict[str, Any] = {"timeout": limit}
+    return hddl.plan(domain, problem, **_limits(job, limit))
+
+
+def _limits(job: _Job, timeout: float | None) -> dict[str, Any]:
+    """The keyword arguments of ``hddl.plan`` that bound one run of ``job``."""
+    kwargs: dict[str, Any] = {"timeout": timeout}
     if job.memory_mb is not None:
         kwargs["memory_mb"] = job.memory_mb
-    return hddl.plan(domain, problem, **kwargs)
+    if job.max_nodes is not None:
+        kwargs["max_nodes"] = job.max_nodes
+    return kwargs
 
 
 def _solve(job: _Job) -> ProblemResult:
@@ -526,8 +553,10 @@ def _solve_inner(job: _Job, start: float) -> ProblemResult:
         # written); an order can make a problem unsolvable that the goal's dependencies alone
         # do not, so a proof under the total order is checked again without it
         pdomain, pproblem, _ = _build_goal_problem(job, domain, problem, tasks, order="partial")
-        remaining = job.timeout - (time.perf_counter() - start)
-        if pproblem != gproblem and remaining > 0.5:
+        # the second run gets what is left of the deadline, and a whole search budget
+        remaining = (None if job.timeout is None
+                     else job.timeout - (time.perf_counter() - start))
+        if pproblem != gproblem and (remaining is None or remaining > 0.5):
             again = _run_planner(job, pdomain, pproblem, timeout=remaining)
             ptime += float(again.stats.time_total) or 0.0
             res, gdomain, gproblem = again, pdomain, pproblem
@@ -539,6 +568,7 @@ def _solve_inner(job: _Job, start: float) -> ProblemResult:
         hddl.PlanStatus.UNSOLVABLE: ProblemStatus.UNSOLVABLE,
         hddl.PlanStatus.TIMEOUT: ProblemStatus.TIMEOUT,
         hddl.PlanStatus.MEMOUT: ProblemStatus.MEMOUT,
+        hddl.PlanStatus.NODE_LIMIT: ProblemStatus.NODE_LIMIT,
         hddl.PlanStatus.ERROR: ProblemStatus.ERROR,
     }
     if res.status is not hddl.PlanStatus.SOLVED or res.plan is None:
@@ -560,17 +590,18 @@ def _solve_inner(job: _Job, start: float) -> ProblemResult:
 
 
 #: the unsolved verdicts whose distance ``--distance`` computes
-_DISTANCE_FOR = (ProblemStatus.UNSOLVABLE, ProblemStatus.TIMEOUT)
+_DISTANCE_FOR = (ProblemStatus.UNSOLVABLE, ProblemStatus.TIMEOUT, ProblemStatus.NODE_LIMIT)
 
 
 def _distance(job: _Job, domain: Any, problem: Any) -> dict[str, Any]:
     """The task-insertion distance of an unsolved problem: the fewest inserted actions (up to
-    ``job.distance``) with which the domain solves it, within its own ``job.timeout``; each
-    found plan is checked by the verifier with insertion allowed."""
+    ``job.distance``) with which the domain solves it, within its own ``job.timeout`` and
+    ``job.max_nodes``; each found plan is checked by the verifier with insertion allowed."""
     if job.distance is None or job.planner != "embedded":
         return {}
     k = job.distance
-    res = hddl.plan(domain, problem, timeout=job.timeout, insertion=True, max_insertions=k)
+    res = hddl.plan(domain, problem, insertion=True, max_insertions=k,
+                    **_limits(job, job.timeout))
     if res.status is hddl.PlanStatus.SOLVED and res.plan is not None:
         verify: Any = hddl.verify
         report = verify(domain, problem, res.plan, insertion=True)
@@ -589,6 +620,31 @@ def _distance(job: _Job, domain: Any, problem: Any) -> dict[str, Any]:
 
 #: seconds past a problem's planner deadline after which its worker is killed
 HARD_LIMIT_GRACE = 30.0
+#: a run without a deadline (``max_nodes`` alone) is stopped from outside only if it makes
+#: fewer than this many expansions per second: a guard against a hang, far below any machine's
+#: speed, so the verdict is the node budget's and never this clock's
+BUDGET_BACKSTOP_RATE = 200.0
+#: ... and never before this many seconds
+BUDGET_BACKSTOP_MIN = 900.0
+
+
+def _hard_limit(job: _Job, grace: float) -> float:
+    """Seconds after which the executor stops ``job`` from outside (the planner stops itself
+    long before): 1.5 times its deadline (3 times with ``--distance``, which runs a second
+    search), or for a run bounded by ``max_nodes`` alone its budget at
+    :data:`BUDGET_BACKSTOP_RATE` expansions per second."""
+    runs = 1.5 if job.distance is None else 3.0
+    if job.timeout is not None:
+        return job.timeout * runs + grace
+    nodes = job.max_nodes if job.max_nodes is not None else 0
+    return max(BUDGET_BACKSTOP_MIN, nodes / BUDGET_BACKSTOP_RATE) * runs + grace
+
+
+def _overdue_message(job: _Job, seconds: float) -> str:
+    if job.timeout is not None:
+        return f"the planner ignored its {job.timeout:g} s limit; stopped after {seconds:.0f} s"
+    return (f"the planner ran {seconds:.0f} s on a budget of {job.max_nodes} expansions "
+            "(a hang); stopped")
 
 
 def _run_jobs(jobs: Sequence[_Job], workers: int,
@@ -598,7 +654,8 @@ def _run_jobs(jobs: Sequence[_Job], workers: int,
     """Run the jobs on ``executor`` (default: ``workers`` local processes), each as one unit.
 
     A job still running well past its planner deadline (the planner enforces its limit from
-    inside; this is the backstop: ``1.5 * timeout + grace`` seconds) is recorded as TIMEOUT and
+    inside; this is the backstop: ``1.5 * timeout + grace`` seconds, see :func:`_hard_limit`)
+    is recorded as TIMEOUT and
     its worker killed; a job whose worker dies is run once more, then recorded as ERROR.
     ``worker`` must be a module-level function (it is pickled by name).
     """
@@ -619,8 +676,7 @@ def _run_jobs(jobs: Sequence[_Job], workers: int,
             res = out.value
         elif out.kind is OutcomeKind.OVERDUE:
             res = _result(job, ProblemStatus.TIMEOUT, time.perf_counter(), time=out.seconds,
-                          message=f"the planner ignored its {job.timeout:g} s limit; "
-                                  f"stopped after {out.seconds:.0f} s")
+                          message=_overdue_message(job, out.seconds))
         elif out.kind is OutcomeKind.LOST:
             res = _result(job, ProblemStatus.ERROR, time.perf_counter(),
                           message=f"the planner process died ({out.message})")
@@ -629,9 +685,7 @@ def _run_jobs(jobs: Sequence[_Job], workers: int,
         results[job.index] = res
         on_result(job, res)
 
-    # --distance runs a second search (task insertion) after the first: twice the time
-    units = [Unit(j.index, j, j.timeout * (1.5 if j.distance is None else 3.0) + extra)
-             for j in jobs]
+    units = [Unit(j.index, j, _hard_limit(j, extra)) for j in jobs]
     try:
         ex.run(worker, units, done)  # type: ignore[arg-type]
     except ExecutorError as exc:
@@ -691,24 +745,50 @@ class _Prepared:
     jobs: list[_Job]
     order: list[tuple[str, Path]]
     planner: str
-    timeout: float
+    timeout: float | None
     roots: str
     out: Path | None
     reused: dict[tuple[str, str], ProblemResult]
     #: journal lines of other evaluations (another domain text or settings), kept as they are
     foreign: list[str]
     distance: int | None = None
+    max_nodes: int | None = None
+
+
+def _check_limits(planner: str, timeout: float | None,
+                  max_nodes: int | None) -> float | None:
+    """The deadline per problem (``None``: none), after checking that the limits make sense:
+    ``max_nodes`` at least 1 and for the embedded planner only; no deadline (``timeout`` None,
+    or 0 with ``max_nodes``, as for ``hddl plan --timeout 0 --max-nodes N``) only with a
+    budget."""
+    if max_nodes is not None:
+        if isinstance(max_nodes, bool) or not isinstance(max_nodes, int) or max_nodes < 1:
+            raise EvaluationError(f"max_nodes must be a whole number of at least 1, got {max_nodes!r}")
+        if planner != "embedded":
+            raise EvaluationError("max_nodes is the embedded planner's search budget; the "
+                                  f"{planner} planner has only a time limit (timeout)")
+        if timeout is not None and timeout <= 0:
+            return None
+    if timeout is None:
+        if max_nodes is None:
+            raise EvaluationError("timeout=None (no deadline) needs a search budget (max_nodes)")
+        return None
+    if timeout <= 0:
+        raise EvaluationError(f"timeout must be more than 0 s, got {timeout:g} (0 means no "
+                              "deadline only with max_nodes)")
+    return float(timeout)
 
 
 def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
              pddl_domain: str | Path | None, roots: str,
-             planner: str, timeout: float, memory_mb: int | None, plan_invalid: bool,
+             planner: str, timeout: float | None, memory_mb: int | None, plan_invalid: bool,
              out: Path | None, first_index: int = 0, distance: int | None = None,
-             strict_problems: bool = False) -> _Prepared:
+             strict_problems: bool = False, max_nodes: int | None = None) -> _Prepared:
     if distance is not None and distance < 0:
         raise EvaluationError(f"distance must be 0 or more, got {distance}")
     if planner not in ("embedded", "panda"):
         raise EvaluationError(f"unknown planner {planner!r} (expected 'embedded' or 'panda')")
+    timeout = _check_limits(planner, timeout, max_nodes)
     if isinstance(domain, hddl.Domain):
         text, file = hddl.dumps(domain), None
     else:
@@ -732,8 +812,10 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
             summary.diagnostics.extend(_records(exc.diagnostics))
     sets = problem_files(problem_sets)
     undeclared: Literal["error", "declare"] = "error" if strict_problems else "declare"
-    key = _digest(digest, tasks_text, pddl_text, roots, planner, repr(float(timeout)),
+    key = _digest(digest, tasks_text, pddl_text, roots, planner,
+                  repr(timeout if timeout is None else float(timeout)),
                   *(() if distance is None else (f"distance={distance}",)),
+                  *(() if max_nodes is None else (f"max_nodes={max_nodes}",)),
                   *(("strict-problems",) if strict_problems else ()))
     reused: dict[tuple[str, str], ProblemResult] = {}
     foreign: list[str] = []
@@ -760,11 +842,11 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
                              domain_text=text, domain_file=file, digest=digest,
                              tasks_text=tasks_text, tasks_file=tasks_file,
                              pddl_text=pddl_text, pddl_file=pddl_file, roots=roots,
-                             planner=planner, timeout=float(timeout), memory_mb=memory_mb,
+                             planner=planner, timeout=timeout, memory_mb=memory_mb,
                              undeclared=undeclared, check_only=check_only, key=key,
-                             distance=distance))
-    return _Prepared(summary, jobs, order, planner, float(timeout), roots, out, reused,
-                     list(dict.fromkeys(foreign)), distance)
+                             distance=distance, max_nodes=max_nodes))
+    return _Prepared(summary, jobs, order, planner, timeout, roots, out, reused,
+                     list(dict.fromkeys(foreign)), distance, max_nodes)
 
 
 def _assemble(prep: _Prepared, fresh: Mapping[int, ProblemResult], wall: float) -> Evaluation:
@@ -793,7 +875,8 @@ def _assemble(prep: _Prepared, fresh: Mapping[int, ProblemResult], wall: float) 
                                distance_known=len(known) if prep.distance is not None else 0,
                                distance_unknown=(len(counted) - len(known)) if prep.distance is not None else 0))
     ev = Evaluation(domain=prep.summary, planner=prep.planner, timeout=prep.timeout,
-                    roots=prep.roots, results=results, sets=sets, wall=wall, distance=prep.distance)
+                    roots=prep.roots, results=results, sets=sets, wall=wall, distance=prep.distance,
+                    max_nodes=prep.max_nodes)
     if prep.out is not None:
         # the journal, now complete, in the evaluation's fixed order (other evaluations' lines
         # that shared the file follow, unchanged)
@@ -838,11 +921,12 @@ def evaluate(
     tasks: str | Path | hddl.TaskAnnotations | None = None,
     roots: RootsMode = "auto",
     planner: Planner = "embedded",
-    timeout: float = 60,
+    timeout: float | None = 60,
     jobs: int | None = None,
     out: str | Path | None = None,
     pddl_domain: str | Path | None = None,
     memory_mb: int | None = None,
+    max_nodes: int | None = None,
     plan_invalid: bool = False,
     strict_problems: bool = False,
     executor: Any = None,
@@ -870,6 +954,12 @@ def evaluate(
     An object that a problem uses but never declares is declared with the type its uses imply
     (as PANDA does; the result's ``problem_warnings`` name it); ``strict_problems`` makes such a
     problem flawed instead.
+    ``timeout`` (seconds) and ``max_nodes`` (search expansions, table computations included)
+    bound each planner run; a run that uses up its budget is NODE_LIMIT, one that reaches the
+    deadline TIMEOUT.  With ``timeout=None`` (or 0) and ``max_nodes`` there is no deadline: each
+    verdict — and the node count that reached it — is then the same on every machine and under
+    any load (what tests and reproducible studies use).  ``memory_mb`` bounds the memory each
+    run may add to its worker's (MEMOUT).
     ``executor`` says where the planner runs go (:mod:`vision2htn.executors`): ``"local"``
     (default: ``jobs`` processes here), ``"dask"`` (a ``LocalCluster`` of ``jobs`` workers, or
     the cluster of ``scheduler="tcp://HOST:PORT"`` or of a ``distributed.Client`` given as
@@ -883,7 +973,7 @@ def evaluate(
     prep = _prepare(domain, problem_sets, tasks=tasks, pddl_domain=pddl_domain, roots=roots,
                     planner=planner,
                     timeout=timeout, memory_mb=memory_mb, plan_invalid=plan_invalid, out=out_path,
-                    distance=distance, strict_problems=strict_problems)
+                    distance=distance, strict_problems=strict_problems, max_nodes=max_nodes)
 
     def done(_job: _Job, res: ProblemResult) -> None:
         if out_path is not None:
@@ -908,8 +998,9 @@ class EvalSpec:
 
 
 def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
-                  planner: Planner = "embedded", timeout: float = 60, jobs: int | None = None,
-                  memory_mb: int | None = None, plan_invalid: bool = False,
+                  planner: Planner = "embedded", timeout: float | None = 60,
+                  jobs: int | None = None, memory_mb: int | None = None,
+                  max_nodes: int | None = None, plan_invalid: bool = False,
                   strict_problems: bool = False, executor: Any = None,
                   scheduler: str | None = None, client: Any = None,
                   on_result: Callable[[int, ProblemResult], None] | None = None,
@@ -917,8 +1008,8 @@ def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
                   on_start: Callable[[int], None] | None = None,
                   ) -> list[Evaluation]:
     """Evaluate several domains with one pool of planner processes (so that a slow domain does
-    not leave cores idle); the evaluations come back in the order of ``specs``.
-    ``on_start`` is told how many problems will be planned (those not reused from journals)."""
+    not leave cores idle); the evaluations come back in the order of ``specs``.  The limits
+    (``timeout``, ``max_nodes``, ``memory_mb``) are :func:`evaluate`'s.  ``on_start`` is told how many problems will be planned (those not reused from journals)."""
     start = time.perf_counter()
     preps: list[_Prepared] = []
     owner: dict[int, int] = {}
@@ -928,7 +1019,8 @@ def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
                         pddl_domain=spec.pddl_domain, roots=roots,
                         planner=planner, timeout=timeout, memory_mb=memory_mb,
                         plan_invalid=plan_invalid, out=spec.out, first_index=len(all_jobs),
-                        distance=distance, strict_problems=strict_problems)
+                        distance=distance, strict_problems=strict_problems,
+                        max_nodes=max_nodes)
         preps.append(prep)
         for job in prep.jobs:
             owner[job.index] = i
@@ -1120,8 +1212,10 @@ def evaluate_dir(
     out: str | Path | None = None,
     roots: RootsMode = "auto",
     planner: Planner = "embedded",
-    timeout: float = 60,
+    timeout: float | None = 60,
     jobs: int | None = None,
+    max_nodes: int | None = None,
+    memory_mb: int | None = None,
     strict_problems: bool = False,
     executor: Any = None,
     scheduler: str | None = None,
@@ -1140,7 +1234,8 @@ def evaluate_dir(
     ``out``, journals go to ``out/journal/``, evaluations to ``out/evaluations/<stem>.json`` and
     ``out/observations.json`` feeds ``vision2htn report``; a rerun reuses finished problems.
     ``executor``, ``scheduler`` and ``client``: where the planner runs go, as for
-    :func:`evaluate` (all domains' problems share one pool or cluster).
+    :func:`evaluate` (all domains' problems share one pool or cluster); so do the limits of
+    each problem's planner run (``timeout``, ``max_nodes``, ``memory_mb``).
 
     >>> ev = evaluate_dir("outputs-sample", {"blocksworld": "planning_files/blocksworld"})  # doctest: +SKIP
     """
@@ -1181,6 +1276,7 @@ def evaluate_dir(
             on_result(chosen[i][0].name, res)
 
     evs = evaluate_many(specs, roots=roots, planner=planner, timeout=timeout, jobs=jobs,
+                        max_nodes=max_nodes, memory_mb=memory_mb,
                         strict_problems=strict_problems, executor=executor,
                         scheduler=scheduler, client=client, on_result=progress,
                         on_start=on_start, distance=distance)

@@ -215,12 +215,17 @@ class EvaluationRequest:
     domain_file: Path
     tasks: Path | None
     planner: str
-    timeout: float
+    #: seconds per problem; None: no deadline (``max_nodes`` alone)
+    timeout: float | None
     roots: str
     jobs: int | None
     journal: Path
     #: where the planner runs go (``None``: local processes; ``"inline"`` inside a worker)
     executor: str | None = None
+    #: the search budget per problem (planner expansions)
+    max_nodes: int | None = None
+    #: the memory each planner run may add (MiB)
+    memory_mb: int | None = None
 
 
 Learner = Callable[[LearnRequest], LearnOutcome]
@@ -292,7 +297,8 @@ def evaluate_cell(req: EvaluationRequest) -> Evaluation:
     """Evaluate a cell's learned domain on its domain's problem sets."""
     ev = evaluate(req.domain_file, req.spec.problems, tasks=req.tasks, roots=req.roots,  # type: ignore[arg-type]
                   planner=req.planner, timeout=req.timeout, jobs=req.jobs,  # type: ignore[arg-type]
-                  out=req.journal, executor=req.executor)
+                  out=req.journal, executor=req.executor, max_nodes=req.max_nodes,
+                  memory_mb=req.memory_mb)
     return ev
 
 
@@ -581,9 +587,11 @@ class ExperimentRunner:
             ereq = EvaluationRequest(
                 cell=cell, spec=spec, domain_file=cdir / outcome.domain_file,
                 tasks=spec.tasks if cell.tasks == "withTask" else None,
-                planner=self.config.evaluation.planner, timeout=self.config.evaluation.timeout,
+                planner=self.config.evaluation.planner, timeout=self.config.evaluation.deadline,
                 roots=self.config.evaluation.roots, jobs=self.config.evaluation.jobs,
                 journal=cdir / "evaluation.jsonl", executor=self._inner_executor,
+                max_nodes=self.config.evaluation.max_nodes,
+                memory_mb=self.config.evaluation.memory_mb,
             )
             with self._plan_sem:
                 ev = self.evaluator(ereq)

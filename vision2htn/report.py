@@ -291,7 +291,7 @@ def _evaluation_sections(ev: Evaluation, heading: str) -> list[_Section]:
     info = (f"Domain `{d.name}` ({d.file or 'in memory'}): {d.n_tasks} tasks, {d.n_methods} "
             f"methods, {d.n_actions} actions; "
             + ("valid" if d.valid else f"**invalid** ({d.errors} error(s))")
-            + f"; planner {ev.planner}, timeout {ev.timeout:g} s, roots {ev.roots}.")
+            + f"; planner {ev.planner}, {ev.limits()} per problem, roots {ev.roots}.")
     paragraphs = [info]
     if d.unused_actions:
         paragraphs.append("Primitive actions used by no method: "

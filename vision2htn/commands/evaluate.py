@@ -30,7 +30,15 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--planner", choices=("embedded", "panda"), default="embedded",
                         help="the planner (default: %(default)s)")
     parser.add_argument("--timeout", type=float, default=60, metavar="SECONDS",
-                        help="time limit per problem (default: %(default)s)")
+                        help="time limit per problem (default: %(default)s; 0 with --max-nodes: "
+                             "no deadline)")
+    parser.add_argument("--max-nodes", type=int, default=None, metavar="N",
+                        help="search budget per problem: at most N planner expansions "
+                             "(status node-limit); with --timeout 0 every verdict is the same "
+                             "on every machine and under any load")
+    parser.add_argument("--memory-mb", type=int, default=None, metavar="MIB",
+                        help="memory each problem's planner run may add to its worker process, "
+                             "in MiB (status memout)")
     parser.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
                         help="planner processes at once (default: the CPU count)")
     parser.add_argument("--distance", nargs="?", type=int, const=DEFAULT_DISTANCE, default=None,
@@ -62,6 +70,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the evaluation as JSON")
 
 
+def check_limits(args: argparse.Namespace) -> str | None:
+    """What is wrong with the numbers of :func:`add_common`'s options (None: nothing)."""
+    if args.jobs is not None and args.jobs < 1:
+        return "--jobs must be at least 1"
+    if args.max_nodes is not None and args.max_nodes < 1:
+        return "--max-nodes must be at least 1"
+    if args.memory_mb is not None and args.memory_mb < 1:
+        return "--memory-mb must be at least 1"
+    if args.timeout < 0 or (args.timeout == 0 and args.max_nodes is None):
+        return "--timeout must be more than 0 (0, no deadline, only with --max-nodes)"
+    if args.max_nodes is not None and args.planner != "embedded":
+        return "--max-nodes is the embedded planner's budget; --planner panda has only --timeout"
+    return None
+
+
 def problem_sets(values: list[str]) -> str | dict[str, list[str]]:
     """``--problems`` values: one plain folder, or LEVEL=PATH pairs."""
     if len(values) == 1 and "=" not in values[0]:
@@ -78,8 +101,9 @@ def problem_sets(values: list[str]) -> str | dict[str, list[str]]:
 def run(args: argparse.Namespace) -> int:
     from ..evaluation import EvaluationError, ProblemResult, evaluate
 
-    if args.jobs is not None and args.jobs < 1:
-        print(f"{NAME}: --jobs must be at least 1", file=sys.stderr)
+    bad = check_limits(args)
+    if bad:
+        print(f"{NAME}: {bad}", file=sys.stderr)
         return 2
     try:
         sets = problem_sets(args.problems)
@@ -99,8 +123,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         ev = evaluate(args.domain, sets, tasks=args.tasks, roots=args.roots, planner=args.planner,
-                      timeout=args.timeout, jobs=args.jobs,
-                      strict_problems=args.strict_problems, executor=args.executor,
+                      timeout=args.timeout, jobs=args.jobs, max_nodes=args.max_nodes,
+                      memory_mb=args.memory_mb, strict_problems=args.strict_problems, executor=args.executor,
                       scheduler=args.scheduler,
                       out=(out / "results.jsonl") if out else None,
                       pddl_domain=args.pddl_domain, plan_invalid=args.plan_invalid,
@@ -110,10 +134,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if out is not None:
         ev.write(out / "evaluation.json")
+    d = ev.domain
     if args.json:
         print(ev.to_json())
     else:
-        d = ev.domain
         print(f"domain {d.name} ({d.file}): {d.n_tasks} tasks, {d.n_methods} methods, "
               f"{d.n_actions} actions, {'valid' if d.valid else f'INVALID ({d.errors} errors)'}")
         if d.unused_actions:

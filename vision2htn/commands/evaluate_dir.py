@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .evaluate import add_common
+from .evaluate import add_common, check_limits
 
 NAME = "vision2htn evaluate-dir"
 
@@ -112,7 +112,7 @@ class _Progress:
 
     def result(self, file: str, res: Any) -> None:
         self.n += 1
-        if res.status.value in ("error", "plan-rejected", "timeout", "memout"):
+        if res.status.value in ("error", "plan-rejected", "timeout", "memout", "node-limit"):
             self.failed += 1
         if self.quiet:
             return
@@ -144,8 +144,9 @@ def run(args: argparse.Namespace) -> int:
     if not folder.is_dir():
         print(f"{NAME}: not a folder: {folder}", file=sys.stderr)
         return 2
-    if args.jobs is not None and args.jobs < 1:
-        print(f"{NAME}: --jobs must be at least 1", file=sys.stderr)
+    bad = check_limits(args)
+    if bad:
+        print(f"{NAME}: {bad}", file=sys.stderr)
         return 2
     names = {p[0] for f in folder.glob("*.hddl") if (p := parse_output_name(f.name))}
     try:
@@ -173,6 +174,7 @@ def run(args: argparse.Namespace) -> int:
         result = evaluate_dir(folder, sets, tasks=tasks, pddl_domains=pddl,
                               tasks_for=args.tasks_for, out=args.out, roots=args.roots,
                               planner=args.planner, timeout=args.timeout, jobs=args.jobs,
+                              max_nodes=args.max_nodes, memory_mb=args.memory_mb,
                               strict_problems=args.strict_problems, executor=args.executor,
                               scheduler=args.scheduler, distance=args.distance,
                               on_result=bar.result, on_start=bar.start)
