@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 from vision2htn import evaluate
 from vision2htn.cli import main
@@ -33,7 +34,7 @@ SETS = {"basic": [OC / "problems" / "basic" / "onion-soup-one-agent.pddl"],
 def test_distance_of_a_domain_missing_two_actions(tmp_path: Path) -> None:
     d = tmp_path / "skips.hddl"
     d.write_text(SKIPS_TABLE)
-    ev = evaluate(d, SETS, tasks=OC / "tasks.pddl", jobs=1, timeout=30, distance=3)
+    ev = evaluate(d, SETS, tasks=OC / "tasks.pddl", jobs=1, timeout=None, max_nodes=BUDGET, distance=3)
     by = {r.name: r for r in ev.results}
     assert by["onion-soup-one-agent"].status is ProblemStatus.SOLVED and by["onion-soup-one-agent"].distance == 0
     hd = by["handover-dish"]
@@ -43,7 +44,7 @@ def test_distance_of_a_domain_missing_two_actions(tmp_path: Path) -> None:
     assert ev.distance == 3 and ev.mean_distance("intermediate") == 2.0 and ev.mean_distance("basic") == 0.0
     assert "mean distance 2.00" in ev.table()
     # without --distance nothing is computed
-    plain = evaluate(d, SETS, tasks=OC / "tasks.pddl", jobs=1, timeout=30)
+    plain = evaluate(d, SETS, tasks=OC / "tasks.pddl", jobs=1, timeout=None, max_nodes=BUDGET)
     assert plain.distance is None and all(r.distance is None for r in plain.results)
     assert plain.mean_distance("intermediate") is None
 
@@ -52,7 +53,7 @@ def test_distance_beyond_the_bound(tmp_path: Path) -> None:
     d = tmp_path / "skips.hddl"
     d.write_text(SKIPS_TABLE)
     ev = evaluate(d, {"intermediate": SETS["intermediate"]}, tasks=OC / "tasks.pddl", jobs=1,
-                  timeout=30, distance=1)
+                  timeout=None, max_nodes=BUDGET, distance=1)
     r = ev.results[0]
     assert r.distance is None and r.distance_note == "> 1"
     s = ev.sets[0]

@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 import hddl
 import vision2htn
@@ -45,7 +46,7 @@ def test_reference_domain_solves_with_task_mapping(tmp_path: Path) -> None:
     out = tmp_path / "eval.jsonl"
     seen: list[ProblemResult] = []
     ev = vision2htn.evaluate(BW / "domain.hddl", _basic(tmp_path), tasks=BW / "tasks.pddl",
-                             pddl_domain=BW / "domain.pddl", jobs=2, timeout=30, out=out,
+                             pddl_domain=BW / "domain.pddl", jobs=2, timeout=None, max_nodes=BUDGET, out=out,
                              on_result=seen.append)
     assert isinstance(ev, Evaluation)
     assert [r.name for r in ev.results] == ["reverse-three", "tower-of-three", "unstack-all"]
@@ -63,12 +64,12 @@ def test_reference_domain_solves_with_task_mapping(tmp_path: Path) -> None:
     # resuming reuses every result: nothing is planned again
     again: list[ProblemResult] = []
     ev2 = evaluate(BW / "domain.hddl", _basic(tmp_path / "x"), tasks=BW / "tasks.pddl",
-                   pddl_domain=BW / "domain.pddl", jobs=2, timeout=30, out=out,
+                   pddl_domain=BW / "domain.pddl", jobs=2, timeout=None, max_nodes=BUDGET, out=out,
                    on_result=again.append)
     # other problem paths: nothing reused
     assert len(again) == 3 and ev2.success_rate("basic") == 1.0
     ev3 = evaluate(BW / "domain.hddl", tmp_path / "problems", tasks=BW / "tasks.pddl",
-                   pddl_domain=BW / "domain.pddl", jobs=2, timeout=30, out=out,
+                   pddl_domain=BW / "domain.pddl", jobs=2, timeout=None, max_nodes=BUDGET, out=out,
                    on_result=again.append)
     assert len(again) == 3
     assert [r.model_dump(exclude={"wall"}) for r in ev3.results] == [
@@ -83,7 +84,7 @@ def test_flawed_problems_are_not_counted(tmp_path: Path) -> None:
     shutil.copy(FIX / "undeclared_object.pddl", root / "basic")
     shutil.copy(FIX / "syntax_error.pddl", root / "basic")
     ev = evaluate(BW / "domain.hddl", root, tasks=BW / "tasks.pddl",
-                  pddl_domain=BW / "domain.pddl", jobs=2, timeout=30, strict_problems=True)
+                  pddl_domain=BW / "domain.pddl", jobs=2, timeout=None, max_nodes=BUDGET, strict_problems=True)
     by = {r.name: r for r in ev.results}
     assert by["tower-of-three"].status is ProblemStatus.SOLVED
     u = by["undeclared_object"]
@@ -102,7 +103,7 @@ def test_invalid_domain_is_not_planned(tmp_path: Path) -> None:
     root = _basic(tmp_path, ("tower-of-three",))
     shutil.copy(FIX / "undeclared_object.pddl", root / "basic")
     ev = evaluate(FIX / "domain_bad.hddl", root, pddl_domain=BW / "domain.pddl", jobs=1,
-                  timeout=10, strict_problems=True)
+                  timeout=None, max_nodes=BUDGET, strict_problems=True)
     assert ev.domain.parsed and not ev.domain.valid and ev.domain.errors >= 1
     assert any(x.severity == "error" for x in ev.domain.diagnostics)
     assert sorted(ev.domain.unused_actions) == ["pickup"]
@@ -116,7 +117,7 @@ def test_invalid_domain_is_not_planned(tmp_path: Path) -> None:
 def test_unparseable_domain(tmp_path: Path) -> None:
     bad = tmp_path / "bad.hddl"
     bad.write_text("(define (domain d) (:action a :parameters (?x)")
-    ev = evaluate(bad, _basic(tmp_path, ("tower-of-three",)), jobs=1, timeout=5)
+    ev = evaluate(bad, _basic(tmp_path, ("tower-of-three",)), jobs=1, timeout=None, max_nodes=BUDGET)
     assert not ev.domain.parsed and ev.domain.n_tasks is None
     assert ev.domain.diagnostics and ev.domain.diagnostics[0].line == 1
     assert ev.results[0].status is ProblemStatus.INVALID_DOMAIN
@@ -129,8 +130,8 @@ def test_plan_rejected_by_the_verifier(monkeypatch: pytest.MonkeyPatch) -> None:
     job = _Job(index=0, level="basic", problem=str(BW / "problems/basic/tower-of-three.pddl"),
                domain_text=(BW / "domain.hddl").read_text(), domain_file=str(BW / "domain.hddl"),
                digest="d", tasks_text=(BW / "tasks.pddl").read_text(), tasks_file=None,
-               pddl_text=None, pddl_file=None, roots="auto", planner="embedded", timeout=20,
-               memory_mb=None, check_only=False, key="k")
+               pddl_text=None, pddl_file=None, roots="auto", planner="embedded", timeout=None,
+               memory_mb=None, check_only=False, key="k", max_nodes=BUDGET)
     assert _solve(job).status is ProblemStatus.SOLVED
     monkeypatch.setattr(hddl, "verify", lambda d, p, plan: hddl.Report(
         [codes.make("H905", "step 1 is not executable")]))
@@ -250,7 +251,7 @@ def test_study_flawed_problems_are_reported(tmp_path: Path) -> None:
     oc = v / "planning_files" / "overcooked"
     ev = evaluate(v / "outputs-sample" / "overcooked_null_claude_noTask_noExample.hddl",
                   oc / "pddl_problems", pddl_domain=oc / "overcooked_domain.pddl", jobs=2,
-                  timeout=10, strict_problems=True)
+                  timeout=None, max_nodes=BUDGET, strict_problems=True)
     assert not ev.domain.valid and ev.domain.n_tasks == 10 and ev.domain.n_methods == 18
     assert {d.code for d in ev.domain.diagnostics if d.severity == "error"} == {"H203"}
     flawed = [r for r in ev.results if r.status is ProblemStatus.FLAWED_PROBLEM]
@@ -281,10 +282,11 @@ def test_verdicts_agree_with_panda(tmp_path: Path) -> None:
     if not _panda_installed():
         pytest.skip("needs PANDA (pandaPIparser, pandaPIgrounder, pandaPIengine on PATH)")
     root = _basic(tmp_path, ("tower-of-three", "reverse-three", "unstack-all", "two-pairs"))
-    kw = {"tasks": BW / "tasks.pddl", "pddl_domain": BW / "domain.pddl", "jobs": 2,
-          "timeout": 30}
-    embedded = evaluate(BW / "domain.hddl", root, planner="embedded", **kw)  # type: ignore[arg-type]
-    panda = evaluate(BW / "domain.hddl", root, planner="panda", **kw)  # type: ignore[arg-type]
+    kw = {"tasks": BW / "tasks.pddl", "pddl_domain": BW / "domain.pddl", "jobs": 2}
+    embedded = evaluate(BW / "domain.hddl", root, planner="embedded", timeout=None,  # type: ignore[arg-type]
+                        max_nodes=BUDGET, **kw)
+    # PANDA has only a wall clock: a generous one (these problems take it well under 1 s)
+    panda = evaluate(BW / "domain.hddl", root, planner="panda", timeout=300, **kw)  # type: ignore[arg-type]
     definitive = {ProblemStatus.SOLVED, ProblemStatus.UNSOLVABLE}
     for a, b in zip(embedded.results, panda.results, strict=True):
         assert a.problem == b.problem and b.planner == "panda"

@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 from vision2htn.cli import main
 
@@ -40,7 +41,7 @@ def test_evaluate_dir_and_report(study: Path, capsys: pytest.CaptureFixture[str]
     out = study / "eval"
     code = main(["evaluate-dir", str(study / "outputs"), "--problems",
                  str(study / "planning_files"), "-o", str(out), "--jobs", "2",
-                 "--timeout", "20", "--report", "--strict-problems"])
+                 "--timeout", "0", "--max-nodes", str(BUDGET), "--report", "--strict-problems"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "skipped notes.hddl" in captured.err

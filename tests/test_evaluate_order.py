@@ -34,7 +34,7 @@ def test_total_order_unsolvable_is_retried_partially(tmp_path: Path) -> None:
     total = hddl.goal_problem(hddl.parse_domain(DOMAIN), PROBLEM, tasks=hddl.parse_tasks(TASKS))
     assert hddl.plan(hddl.parse_domain(DOMAIN), total, timeout=None, max_nodes=BUDGET).status is hddl.PlanStatus.UNSOLVABLE
     ev = vision2htn.evaluate(tmp_path / "d.hddl", {"basic": [tmp_path / "basic" / "p.pddl"]},
-                             tasks=tmp_path / "t.pddl", jobs=1, timeout=20)
+                             tasks=tmp_path / "t.pddl", jobs=1, timeout=None, max_nodes=BUDGET)
     (result,) = ev.results
     assert result.status is ProblemStatus.SOLVED, result.message
     assert "totally ordered" in result.message

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 from vision2htn.config import ExperimentConfig
 from vision2htn.experiment import LearnStatus, load_cell_results, run_experiment
@@ -40,7 +41,7 @@ def test_experiment_over_http_with_the_real_planner(tmp_path: Path,
                          "problems": str(tmp_path / "problems")}],
             "factors": {"models": [{"spec": f"local:fake@{srv.base_url()}", "label": "fake"}],
                         "visual": ["none"], "tasks": [True], "shots": ["one-shot"]},
-            "evaluation": {"timeout": 30, "jobs": 2},
+            "evaluation": {"timeout": 0, "max_nodes": BUDGET, "jobs": 2},
             "concurrency": {"cells": 2, "model_calls": 1},
         })
         run = tmp_path / "run"
@@ -106,7 +107,8 @@ problems = "{tmp_path / 'problems'}"
 [concurrency]
 cells = 2
 [evaluation]
-timeout = 20
+timeout = 0
+max_nodes = {BUDGET}
 jobs = 1
 """)
         run = tmp_path / "run"

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 import hddl
 from hddl.goals import GoalProblemError, build_goal_problem
@@ -49,7 +50,7 @@ def test_undeclared_object_declared_with_the_most_general_fitting_type() -> None
     [w] = [x for x in g.report.diagnostics if x.code == "H946"]
     assert w.severity is hddl.Severity.WARNING
     assert "pot2 - pot" in w.message and w.span is not None and w.span.line == 1
-    res = hddl.plan(g.domain, g.problem, timeout=10)
+    res = hddl.plan(g.domain, g.problem, timeout=None, max_nodes=BUDGET)
     assert res.status is hddl.PlanStatus.SOLVED
     assert hddl.verify(g.domain, g.problem, res.plan).ok
 
@@ -82,11 +83,11 @@ def test_evaluation_declares_and_warns_and_strict_keeps_it_flawed(tmp_path: Path
     probs = tmp_path / "problems" / "basic"
     probs.mkdir(parents=True)
     (probs / "p1.pddl").write_text(_problem("(at pot2 l1)"))
-    ev = evaluate(dom, tmp_path / "problems", jobs=1, timeout=20)
+    ev = evaluate(dom, tmp_path / "problems", jobs=1, timeout=None, max_nodes=BUDGET)
     [r] = ev.results
     assert r.status is ProblemStatus.SOLVED, r.message
     assert len(r.problem_warnings) == 1 and "pot2 - pot" in r.problem_warnings[0]
-    strict = evaluate(dom, tmp_path / "problems", jobs=1, timeout=20, strict_problems=True)
+    strict = evaluate(dom, tmp_path / "problems", jobs=1, timeout=None, max_nodes=BUDGET, strict_problems=True)
     [s] = strict.results
     assert s.status is ProblemStatus.FLAWED_PROBLEM and s.problem_warnings == []
 
@@ -165,7 +166,7 @@ def test_evaluate_dir_reports_unrecognised_names(tmp_path: Path) -> None:
     probs.mkdir(parents=True)
     (probs / "reverse-three.pddl").write_text((BW / "problems/basic/reverse-three.pddl").read_text())
     res = evaluate_dir(folder, {"blocksworld": tmp_path / "problems"},
-                       tasks={"blocksworld": BW / "tasks.pddl"}, jobs=1, timeout=20,
+                       tasks={"blocksworld": BW / "tasks.pddl"}, jobs=1, timeout=None, max_nodes=BUDGET,
                        out=tmp_path / "out")
     assert [Path(e.file).name for e in res.entries] == [
         "blocksworld_basic_mine_withExample_withTask.hddl"]
