@@ -13,6 +13,7 @@ import sys
 import textwrap
 import traceback
 from pathlib import Path
+from types import FrameType
 
 import pytest
 
@@ -207,30 +208,139 @@ def test_memory_is_checked_while_grounding(monkeypatch: pytest.MonkeyPatch) -> N
     assert r.status is PlanStatus.MEMOUT and "while grounding" in r.message
 
 
-def test_memory_limit_holds_for_real(tmp_path: Path) -> None:
-    """An 8-parameter action over 30 objects with a limit 150 MiB above the start: MEMOUT
-    (it used to grow to gigabytes and end in TIMEOUT), the peak within 10 % of the limit."""
-    script = textwrap.dedent(
+def _in(frame: FrameType | None, part: str) -> bool:
+    while frame is not None:
+        if part in frame.f_code.co_filename.replace("\\", "/"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+@pytest.mark.parametrize(
+    ("phase", "where"),
+    [("grounding", "planner/grounding/"), ("searching", "planner/search.py")],
+)
+def test_memory_is_checked_in_every_phase(monkeypatch: pytest.MonkeyPatch, phase: str,
+                                          where: str) -> None:
+    """Memory that grows only while grounding, or only while searching, stops that phase."""
+    def reading() -> float:
+        return 1_000.0 if _in(sys._getframe(1), where) else 100.0
+
+    monkeypatch.setattr(limits_mod, "resident_mb", reading)
+    d = hddl.parse_domain(FIX / "infinite-po-domain.hddl")
+    p = hddl.parse_problem(FIX / "infinite-po.hddl")
+    r = plan(d, p, timeout=None, memory_mb=150, max_nodes=100_000)
+    assert r.status is PlanStatus.MEMOUT and r.message.endswith(f"exceeded while {phase}")
+    assert (r.stats.nodes_expanded > 0) is (phase == "searching")
+
+
+def test_memory_is_checked_after_parsing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Inputs given as paths are parsed inside ``plan``: what parsing adds is charged to the run
+    (the parser is not interrupted; the budget is checked when it returns)."""
+    readings = iter([100.0])
+    monkeypatch.setattr(limits_mod, "resident_mb", lambda: next(readings, 1_000.0))
+    for insertion in (False, True):
+        readings = iter([100.0])
+        r = plan(FIX / "infinite-po-domain.hddl", FIX / "infinite-po.hddl", timeout=None,
+                 memory_mb=150, insertion=insertion)
+        assert r.status is PlanStatus.MEMOUT
+        assert r.message == "memory limit of 150 MiB exceeded while parsing"
+
+
+def test_a_deadline_passed_while_parsing_is_a_timeout() -> None:
+    r = plan(FIX / "infinite-po-domain.hddl", FIX / "infinite-po.hddl", timeout=0)
+    assert r.status is PlanStatus.TIMEOUT and r.message == "timeout while parsing"
+
+
+def test_the_budget_is_on_top_of_the_memory_in_use() -> None:
+    """``memory_mb`` is what the run may add: memory the caller holds is not charged."""
+    lim = Limits(memory_mb=50)
+    held = bytearray(80 * 2**20)  # more than the budget, touched so it is resident
+    held[:: 4096] = b"x" * len(held[:: 4096])
+    assert lim.memory_used() >= 70
+    with pytest.raises(Stop):
+        lim.check_memory()
+    fresh = Limits(memory_mb=50)
+    fresh.check_memory()  # the same memory, held before this run started: no MEMOUT
+    assert fresh.memory_used() < 10
+    del held
+
+
+def _child(body: str) -> list[str]:
+    """Run ``body`` in a fresh interpreter (its memory figures are its own); its stdout words."""
+    script = f"import sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n" + textwrap.dedent(body)
+    # a guard against a hang only: the verdicts depend on memory, not on time
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=1_800, check=True).stdout.split()
+
+
+def test_memory_limit_holds_for_real() -> None:
+    """An 8-parameter action over 30 objects with a budget of 150 MiB: MEMOUT while grounding
+    (it used to grow to gigabytes and end in TIMEOUT), the growth within 10 % of the budget."""
+    out = _child(
         """
-        import resource, sys
-        sys.path.insert(0, TESTS)
+        import resource
         from test_limits import wide_action
         from hddl.planner import plan
         from hddl.planner.limits import resident_mb
         d, p = wide_action(8, 30)
-        # above the peak so far too (building the parser peaks higher than it stays)
-        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        limit = max(resident_mb(), before) + 150
-        r = plan(d, p, timeout=None, memory_mb=limit)
+        base = resident_mb()
+        # the peak so far (building the parser peaks higher than it stays) is below base + 150
+        assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 < base + 150
+        r = plan(d, p, timeout=None, memory_mb=150)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(r.status.value, round(peak / limit, 3))
+        print(r.status.value, r.message.endswith("while grounding"), round((peak - base) / 150, 3))
         """
     )
-    script = f"TESTS = {str(Path(__file__).parent)!r}\n" + script
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=600, check=True).stdout.split()
-    assert out[0] == "memout"
-    assert float(out[1]) <= 1.10
+    assert out[:2] == ["memout", "True"]
+    # it did reach the budget (the two readings differ by a page or so), and not far past it
+    assert 0.95 <= float(out[2]) <= 1.10
+
+
+def test_cli_memory_limit_is_the_process_ceiling(tmp_path: Path) -> None:
+    """``hddl plan --memory-mb N`` bounds the process (the files parsed by then included): its
+    peak ends within 10 % of N, and the message names N."""
+    d, p = wide_action(8, 30)
+    (tmp_path / "d.hddl").write_text(hddl.dumps(d))
+    (tmp_path / "p.hddl").write_text(hddl.dumps(p))
+    out = _child(
+        f"""
+        import contextlib, io, json, resource
+        from hddl.cli import main
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            code = main(["plan", {str(tmp_path / "d.hddl")!r}, {str(tmp_path / "p.hddl")!r},
+                         "--memory-mb", "250", "--timeout", "3600", "--format", "json"])
+        doc = json.loads(buf.getvalue())
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(code, doc["status"], round(peak / 250, 3), doc["message"].replace(" ", "_"))
+        """
+    )
+    assert out[:2] == ["1", "memout"]
+    assert 0.95 <= float(out[2]) <= 1.10
+    assert out[3] == "the_process's_memory_limit_of_250_MiB_was_exceeded_while_grounding"
+
+
+def test_no_false_memout_after_a_large_problem() -> None:
+    """A worker that plans one problem after another (an evaluation's, a benchmark's): after a
+    large problem grew it by 300 MiB, a small one with a budget of 150 MiB is solved — with the
+    resident-size reading and with the peak reading of a platform without ``/proc`` (the peak
+    stays at the large problem's high-water mark; compared with the budget as such, every later
+    problem was a MEMOUT)."""
+    out = _child(
+        """
+        from test_limits import wide_action
+        import hddl
+        from hddl.planner import limits, plan
+        big, small = wide_action(8, 30), wide_action(2, 3)
+        print(plan(*big, timeout=None, memory_mb=300).status.value)
+        print(plan(*small, timeout=None, memory_mb=150).status.value)
+        # no /proc, no psutil: the peak from getrusage is all there is
+        limits.resident_mb = limits._peak_rss_mb
+        print(plan(*small, timeout=None, memory_mb=150).status.value)
+        """
+    )
+    assert out == ["memout", "solved", "solved"]
 
 
 # ------------------------------------------------------------------ node budgets

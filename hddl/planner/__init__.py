@@ -29,6 +29,7 @@ from .result import (
     PlanStats,
     PlanStatus,
     grounding_failed,
+    parsing_stopped,
 )
 from .search import Op, Outcome
 from .search import search as _search
@@ -120,6 +121,11 @@ def _plan(
     except (ParseError, OSError) as exc:
         return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
     assert isinstance(d, Domain) and isinstance(p, Problem)
+    # the parser is not interrupted: whether parsing used up the limits is seen when it returns
+    parsed = not (isinstance(domain, Domain) and isinstance(problem, Problem))
+    stopped = limits.stopped() if parsed else None
+    if stopped is not None:
+        return parsing_stopped(stopped, stats, t0, memory_mb)
     try:
         model = ground(d, p, limits=limits)
     except GROUNDING_FAILURES as exc:
@@ -164,7 +170,8 @@ def _plan(
     message = {
         PlanStatus.UNSOLVABLE: "no plan exists (the search space was exhausted)",
         PlanStatus.TIMEOUT: f"no plan found within {timeout:g} s" if timeout is not None else "",
-        PlanStatus.MEMOUT: f"memory limit of {memory_mb} MiB exceeded",
+        PlanStatus.MEMOUT: f"memory limit of {memory_mb:g} MiB exceeded while searching"
+        if memory_mb is not None else "out of memory while searching",
         PlanStatus.NODE_LIMIT: f"no plan found within {max_nodes} expansions",
     }[status]
     if status is PlanStatus.TIMEOUT and res.note:

@@ -63,7 +63,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--memory-mb", type=float, default=None,
-        help="resident memory limit of the process in MiB, checked in every phase (MEMOUT)",
+        help="resident memory limit of this process in MiB, checked in every phase (MEMOUT); "
+        "hddl.plan's memory_mb is then what the run may add to the memory in use before it",
     )
     parser.add_argument(
         "--max-nodes", type=int, default=None, metavar="N",
@@ -83,6 +84,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="task insertion: actions may be inserted besides the hierarchy's; the plan inserts "
         "the fewest (at most K; no K: no bound) and stderr lists them",
     )
+
+
+def _budget(ceiling_mb: float | None) -> float | None:
+    """``hddl.plan``'s memory budget (what the run may add) for a ceiling on this process's
+    resident memory (``--memory-mb``: the process is the user's unit, as in the IPC); the files
+    are parsed by then, so the budget is what is left for grounding and search."""
+    if ceiling_mb is None:
+        return None
+    from .limits import resident_mb
+
+    return max(0.0, ceiling_mb - resident_mb())
 
 
 def plan_to_dict(plan: Plan) -> dict[str, Any]:
@@ -167,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
             domain,
             problem,
             timeout=args.timeout if args.timeout > 0 or args.max_nodes is None else None,
-            memory_mb=args.memory_mb,
+            memory_mb=_budget(args.memory_mb),
             search=args.search,
             max_nodes=args.max_nodes,
             insertion=insert is not None,
@@ -180,6 +192,10 @@ def run(args: argparse.Namespace) -> int:
             doc = {"status": result.status.value, "message": result.message, "plan": None}
             sys.stdout.write(json.dumps(doc, indent=2, sort_keys=True) + "\n")
         return 2
+    if result.status is PlanStatus.MEMOUT and args.memory_mb is not None:
+        # the run's budget was what the process had left: name the limit the user gave
+        result.message = f"the process's memory limit of {args.memory_mb:g} MiB was exceeded " + (
+            "while " + result.message.rsplit("while ", 1)[1] if "while " in result.message else "")
     text = write_plan(result.plan) if result.plan is not None else ""
     if args.format == "json":
         doc = {

@@ -61,6 +61,7 @@ from .result import (
     PlanStats,
     PlanStatus,
     grounding_failed,
+    parsing_stopped,
 )
 from .search import _PO, STATE_HEURISTIC_LIMIT, Op, _method_order, _PONet
 
@@ -114,6 +115,10 @@ def plan_with_insertion(
     except (ParseError, OSError) as exc:
         return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
     assert isinstance(d, Domain) and isinstance(p, Problem)
+    parsed = not (isinstance(domain, Domain) and isinstance(problem, Problem))
+    stopped = limits.stopped() if parsed else None
+    if stopped is not None:
+        return parsing_stopped(stopped, stats, t0, memory_mb)
     try:
         grounded = ground_with_all_actions(d, p, limits=limits)
     except GROUNDING_FAILURES as exc:

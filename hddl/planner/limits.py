@@ -6,6 +6,17 @@ the process's resident memory.  A limit that is hit raises :class:`Stop` with th
 (``timeout``, ``memout``, ``node-limit``), so a phase never outlives the limit by more than 256
 steps of its innermost loop.
 
+The memory limit is a budget for the run, not a ceiling for the process: ``memory_mb`` is what
+the run may add to the resident memory in use when it starts (:attr:`Limits.memory_base`).
+What the caller holds — a notebook's data, the parse cache of an evaluation worker, memory an
+earlier, larger run left with the allocator — is not charged to it, so a process that plans
+one problem after another never reports a false MEMOUT because of an earlier one.  The reading
+is the resident size now (``/proc/self/statm``; elsewhere ``psutil`` when installed), never
+the peak: a peak stays at an earlier run's high-water mark.  Where only the peak is known
+(``getrusage``), its growth since the start is used, which never exceeds the real growth
+(a MEMOUT may come late there, never falsely).  The process's memory is one, so runs in
+threads of one process share it: there, give each its own process.
+
 >>> lim = Limits(max_nodes=2)
 >>> lim.tick(); lim.tick()
 >>> try:
@@ -45,14 +56,31 @@ def _peak_rss_mb() -> float:
     return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0
 
 
+def _psutil_rss_mb() -> float | None:
+    try:
+        import psutil  # type: ignore[import-untyped]  # optional: only where there is no /proc
+    except ImportError:
+        return None
+    try:
+        return float(psutil.Process().memory_info().rss) / (1024.0 * 1024.0)
+    except Exception:  # pragma: no cover - psutil's own failures (access denied, ...)
+        return None
+
+
 def resident_mb() -> float:
-    """The resident memory of this process now, in MiB (``/proc/self/statm``; where there is
-    no ``/proc``, the peak so far from ``getrusage``)."""
+    """The resident memory of this process now, in MiB: ``/proc/self/statm``; where there is
+    no ``/proc``, ``psutil`` if it is installed, else the peak so far from ``getrusage``.
+
+    >>> resident_mb() > 0
+    True
+    """
     try:
         with open("/proc/self/statm", "rb") as f:
             return int(f.read().split()[1]) * _PAGE_MB
     except (OSError, ValueError, IndexError):
-        return _peak_rss_mb()
+        pass
+    now = _psutil_rss_mb()
+    return now if now is not None else _peak_rss_mb()
 
 
 class Stop(Exception):
@@ -64,21 +92,30 @@ class Stop(Exception):
 
 
 class Limits:
-    """Deadline (a ``time.monotonic()`` value, ``INF`` for none), resident-memory limit in MiB
-    and node budget (search expansions, table computations included) of one run.
+    """Deadline (a ``time.monotonic()`` value, ``INF`` for none), memory budget in MiB (what
+    the run may add to the resident memory in use when the ``Limits`` is made) and node budget
+    (search expansions, table computations included) of one run.
 
     ``by_work`` is true when there is no deadline: the portfolio then shares expansions
     instead of CPU time, so the run — verdict, plan and node counts — is the same on every
     machine and under any load.
+
+    >>> lim = Limits(memory_mb=10_000)
+    >>> lim.memory_used() < 10_000
+    True
+    >>> lim.check_memory()  # far below the budget: no Stop
     """
 
-    __slots__ = ("deadline", "expanded", "generated", "max_nodes", "memory_mb", "steps")
+    __slots__ = ("deadline", "expanded", "generated", "max_nodes", "memory_base", "memory_mb",
+                 "steps")
 
     def __init__(
         self, deadline: float = INF, memory_mb: float | None = None, max_nodes: int | None = None
     ) -> None:
         self.deadline = deadline
         self.memory_mb = memory_mb
+        #: the resident memory (MiB) when the run started: the budget is on top of it
+        self.memory_base = resident_mb() if memory_mb is not None else 0.0
         self.max_nodes = max_nodes
         self.expanded = 0
         self.generated = 0
@@ -94,10 +131,25 @@ class Limits:
         if (time.monotonic() if now is None else now) > self.deadline:
             raise Stop("timeout")
 
+    def memory_used(self) -> float:
+        """MiB the resident memory has grown by since the run started."""
+        return resident_mb() - self.memory_base
+
     def check_memory(self) -> None:
-        """Raise ``memout`` if the resident memory exceeds the limit."""
-        if self.memory_mb is not None and resident_mb() > self.memory_mb:
+        """Raise ``memout`` if the run has used up its memory budget."""
+        if self.memory_mb is not None and resident_mb() - self.memory_base > self.memory_mb:
             raise Stop("memout")
+
+    def stopped(self) -> str | None:
+        """The outcome (``timeout``, ``memout``) if the deadline has passed or the memory
+        budget is used up, else None: for a phase that cannot be interrupted (parsing), asked
+        when it returns."""
+        try:
+            self.check()
+            self.check_memory()
+        except Stop as stop:
+            return stop.outcome
+        return None
 
     def step(self) -> None:
         """One step of a loop that can be long (grounding): the clock every 256 steps, the

@@ -111,6 +111,21 @@ def _grounding_errors() -> tuple[type[BaseException], ...]:
 GROUNDING_FAILURES: tuple[type[BaseException], ...] = _grounding_errors()
 
 
+def parsing_stopped(outcome: str, stats: PlanStats, started: float,
+                    memory_mb: float | None) -> PlanResult:
+    """The result of a run that hit its deadline or memory budget (``outcome``: the
+    :class:`~hddl.planner.limits.Stop` outcome) while parsing the files it was given; the
+    parser is not interrupted, so this is checked when it returns."""
+    import time
+
+    stats.time_total = time.monotonic() - started
+    if outcome == "memout":
+        limit = f"{memory_mb:g} MiB" if memory_mb is not None else "the memory limit"
+        return PlanResult(PlanStatus.MEMOUT, message=f"memory limit of {limit} exceeded while "
+                          "parsing", stats=stats)
+    return PlanResult(PlanStatus.TIMEOUT, message="timeout while parsing", stats=stats)
+
+
 def grounding_failed(exc: BaseException, stats: PlanStats, started: float,
                      memory_mb: float | None) -> PlanResult:
     """The result of a run whose grounding raised ``exc`` (one of :data:`GROUNDING_FAILURES`),

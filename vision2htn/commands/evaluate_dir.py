@@ -144,9 +144,9 @@ def run(args: argparse.Namespace) -> int:
     if not folder.is_dir():
         print(f"{NAME}: not a folder: {folder}", file=sys.stderr)
         return 2
-    bad = check_limits(args)
-    if bad:
-        print(f"{NAME}: {bad}", file=sys.stderr)
+    wrong = check_limits(args)
+    if wrong:
+        print(f"{NAME}: {wrong}", file=sys.stderr)
         return 2
     names = {p[0] for f in folder.glob("*.hddl") if (p := parse_output_name(f.name))}
     try:
