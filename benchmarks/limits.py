@@ -16,7 +16,9 @@ in the child and parsed *before* the clock starts):
 * ``search-po`` — an infinite partial-order search space (the search's own checks).
 
 For the deadline scenarios the figure is ``overrun = time_total - timeout`` (goal: < 1 s); for
-the memory one, ``peak / limit`` from ``getrusage`` (goal: <= 1.10).  The machine is shared, so
+the memory one, ``(peak - start) / limit``: the growth of the child's resident memory from the
+start of the call (``hddl.plan``'s ``memory_mb`` is what the run may add to it) to its peak
+from ``getrusage``, over the limit (goal: <= 1.10).  The machine is shared, so
 the overrun includes waiting for the CPU: note the load average printed with the results.
 """
 
@@ -67,12 +69,14 @@ else:  # search-po
     d = hddl.parse_domain(fix + "infinite-po-domain.hddl")
     p = hddl.parse_problem(fix + "infinite-po.hddl")
     kw = {"timeout": timeout}
+from hddl.planner.limits import resident_mb
+base = resident_mb()
 start = time.monotonic()
 r = hddl.plan(d, p, **kw)
 wall = time.monotonic() - start
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps({"status": r.status.value, "message": r.message, "wall": wall,
-                  "time_ground": r.stats.time_ground, "peak_mb": peak}))
+                  "time_ground": r.stats.time_ground, "peak_mb": peak, "start_mb": base}))
 """
 
 SCENARIOS = ("subtasks-8000", "self-1m", "wide-8x30", "search-po")
@@ -88,7 +92,7 @@ def run(name: str, timeout: float, memory_mb: float) -> dict[str, Any]:
     row: dict[str, Any] = {"scenario": name, **json.loads(proc.stdout.strip().splitlines()[-1])}
     if name == "wide-8x30":
         row["limit"] = f"{memory_mb:g} MiB"
-        row["figure"] = f"peak/limit {row['peak_mb'] / memory_mb:.3f}"
+        row["figure"] = f"growth/limit {(row['peak_mb'] - row['start_mb']) / memory_mb:.3f}"
     else:
         row["limit"] = f"{timeout:g} s"
         row["figure"] = f"overrun {row['wall'] - timeout:+.2f} s"

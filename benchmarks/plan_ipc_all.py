@@ -214,10 +214,12 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
         row.update(_failure(exc, "parse"))
         return row
     try:
-        # not hddl.plan's memory_mb: it compares the process's *peak* RSS, which in a reused
-        # worker stays at the peak of an earlier problem and fails every later one; the
-        # address-space cap bounds the present size instead (MemoryError -> MEMOUT)
-        r = hddl.plan(d, p, timeout=timeout)
+        # hddl.plan's memory_mb is a budget on top of the memory the worker uses now, so an
+        # earlier, larger problem in this reused worker is not charged to this one; the
+        # address-space cap stays as the backstop for what the budget does not watch
+        # (verification, parsing) — MemoryError -> MEMOUT
+        budget = float(job["memory_mb"]) if job.get("memory_mb") else None
+        r = hddl.plan(d, p, timeout=timeout, memory_mb=budget)
     except Exception as exc:
         row.update(_failure(exc, "plan"))
         return row
