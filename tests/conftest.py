@@ -6,6 +6,16 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck
+from hypothesis import settings as hypothesis_settings
+
+# No test verdict may depend on the machine's speed or load (two copies of the suite on two
+# cores included): hypothesis's 200 ms deadline per example and its "too slow" health check are
+# wall clocks, so the suite runs without them (a test's own @settings adds to this profile).
+hypothesis_settings.register_profile(
+    "suite", deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+hypothesis_settings.load_profile("suite")
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"

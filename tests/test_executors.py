@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from budgets import BUDGET
 
 from vision2htn.executors import (
     Executor,
@@ -165,9 +166,9 @@ def test_evaluate_dir_on_dask_equals_local_and_resumes_across(
     from vision2htn.evaluation import evaluate_dir, read_jsonl
 
     folder, problems, tasks = _study_sets(corpora)
-    local = evaluate_dir(folder, problems, tasks=tasks, jobs=2, timeout=60,
+    local = evaluate_dir(folder, problems, tasks=tasks, jobs=2, timeout=None, max_nodes=BUDGET,
                          out=tmp_path / "local")
-    on_dask = evaluate_dir(folder, problems, tasks=tasks, timeout=60, executor=dask_executor,
+    on_dask = evaluate_dir(folder, problems, tasks=tasks, timeout=None, max_nodes=BUDGET, executor=dask_executor,
                            out=tmp_path / "dask")
     assert _verdicts(on_dask) == _verdicts(local)
     assert {s for *_, s in _verdicts(local)} >= {"solved", "unsolvable", "invalid-domain"}
@@ -189,7 +190,7 @@ def test_evaluate_dir_on_dask_equals_local_and_resumes_across(
             j.write_text("".join(lines[: len(lines) // 2]))
         kept = sum(len(read_jsonl(j)) for j in (tmp_path / src / "journal").glob("*.jsonl"))
         planned: list[str] = []
-        again = evaluate_dir(folder, problems, tasks=tasks, jobs=2, timeout=60,
+        again = evaluate_dir(folder, problems, tasks=tasks, jobs=2, timeout=None, max_nodes=BUDGET,
                              executor=executor, out=tmp_path / src,
                              on_result=lambda f, r, seen=planned: seen.append(r.name))
         assert _verdicts(again) == _verdicts(local)
@@ -208,7 +209,7 @@ def test_cli_evaluate_dir_with_the_dask_executor(corpora: Path, tmp_path: Path,
     (folder / name).write_bytes((v / "outputs-sample" / name).read_bytes())
     rc = main(["evaluate-dir", str(folder), "--problems",
                f"blocksworld={v / 'planning_files' / 'blocksworld' / 'pddl_problems'}",
-               "--executor", "dask", "--jobs", "2", "--quiet", "--timeout", "60"])
+               "--executor", "dask", "--jobs", "2", "--quiet", "--timeout", "0", "--max-nodes", str(BUDGET)])
     out = capsys.readouterr().out
     assert rc == 0, out
     assert name in out and "6/6" in out
@@ -230,7 +231,7 @@ def _grid(tmp_path: Path, base_url: str, repetitions: int, **concurrency: Any) -
                      "tasks": str(root / "tasks.pddl"), "problems": str(tmp_path / "problems")}],
         "factors": {"models": [{"spec": f"local:fake@{base_url}", "label": "fake"}],
                     "visual": ["none"], "tasks": [True], "shots": ["one-shot"]},
-        "evaluation": {"timeout": 30, "jobs": 1},
+        "evaluation": {"timeout": 0, "max_nodes": BUDGET, "jobs": 1},
         "concurrency": {"cells": 2, **concurrency},
     })
 
@@ -335,7 +336,7 @@ def test_evaluate_dir_shows_a_progress_bar_on_a_terminal(corpora: Path, tmp_path
     (folder / name).write_bytes((v / "outputs-sample" / name).read_bytes())
     argv = [sys.executable, "-m", "vision2htn", "evaluate-dir", str(folder), "--problems",
             f"blocksworld={v / 'planning_files' / 'blocksworld' / 'pddl_problems'}",
-            "--jobs", "1", "--timeout", "60"]
+            "--jobs", "1", "--timeout", "0", "--max-nodes", str(BUDGET)]
     main_fd, sub_fd = pty.openpty()
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=sub_fd, stdin=subprocess.DEVNULL)
     os.close(sub_fd)

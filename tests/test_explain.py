@@ -8,6 +8,7 @@ import random
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -289,7 +290,7 @@ _IPC = [
 def test_planner_plans_stripped_are_explained(folder: str, domain: str, problem: str) -> None:
     base = require_corpora() / "ipc2020" / folder
     d, p = hddl.parse_domain(base / domain), hddl.parse_problem(base / problem)
-    solved = hddl.plan(d, p, timeout=60, search="gbfs")
+    solved = hddl.plan(d, p, timeout=None, max_nodes=BUDGET, search="gbfs")
     assert solved.plan is not None, solved.message
     r = hddl.explain(d, p, _stripped(solved.plan), max_nodes=200_000)
     assert r.explained, r.message

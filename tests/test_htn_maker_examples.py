@@ -8,6 +8,7 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 import hddl
 from hddl.ast import Method, Subtask, Task, TaskNetwork, Var
@@ -55,7 +56,7 @@ def _blocksworld_demos() -> dict[str, Trace]:
 
 def _solve(domain: hddl.Domain, tasks: hddl.TaskAnnotations, problem: Path) -> hddl.PlanResult:
     gp = hddl.goal_problem(domain, problem, tasks=tasks)
-    result = hddl.plan(domain, gp, timeout=60)
+    result = hddl.plan(domain, gp, timeout=None, max_nodes=BUDGET)
     if result.plan is not None:
         report = hddl.verify(domain, gp, result.plan)
         assert report.ok, f"{problem.name}: the plan does not verify:\n{report.to_text()}"
@@ -171,5 +172,5 @@ def test_overcooked_basic_demonstrations_solve_basic_and_show_no_handover(overco
     for level in ("intermediate", "hard"):
         for problem in sorted((EXAMPLES / "overcooked" / "problems" / level).glob("*.pddl")):
             gd, gp = hddl.goal_domain_and_problem(flat, problem)
-            assert hddl.plan(gd, gp, timeout=60).status is hddl.PlanStatus.UNSOLVABLE, problem.name
+            assert hddl.plan(gd, gp, timeout=None, max_nodes=BUDGET).status is hddl.PlanStatus.UNSOLVABLE, problem.name
             assert _solve(report.domain, tasks, problem).status is hddl.PlanStatus.UNSOLVABLE, problem.name

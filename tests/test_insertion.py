@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -261,7 +262,7 @@ _IPC = [
 def test_ipc_problems_need_no_insertion(folder: str, domain: str, problem: str) -> None:
     base = require_corpora() / "ipc2020" / folder
     d, p = hddl.parse_domain(base / domain), hddl.parse_problem(base / problem)
-    r = hddl.plan(d, p, insertion=True, max_insertions=1, timeout=60)
+    r = hddl.plan(d, p, insertion=True, max_insertions=1, timeout=None, max_nodes=BUDGET)
     assert r.solved and r.insertions == (), r.message
     assert r.plan is not None and hddl.verify(d, p, r.plan).ok
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from budgets import BUDGET
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -47,7 +48,7 @@ FAST = ("basic/onion-soup-one-agent", "basic/two-onion-soups-two-pots", "basic/m
 def plan_for(problem: Path) -> list[tuple[str, tuple[str, ...]]]:
     ref = hddl.parse_domain(KITCHEN / "domain.hddl")
     goal = hddl.goal_problem(ref, hddl.parse_problem(problem), tasks=hddl.parse_tasks(KITCHEN / "tasks.pddl"))
-    result = hddl.plan(ref, goal, timeout=60)
+    result = hddl.plan(ref, goal, timeout=None, max_nodes=BUDGET)
     assert result.solved and result.plan is not None, result.message
     return [(n, tuple(a)) for n, a in result.plan.actions]
 

@@ -269,7 +269,7 @@ def test_ipc_problems(corpora: Path, folder: str, problem: str) -> None:
     base = corpora / "ipc2020" / folder
     d = hddl.parse_domain(base / "domain.hddl")
     p = hddl.parse_problem(base / problem)
-    r = solve_verified(d, p, timeout=30)
+    r = solve_verified(d, p)
     assert r.plan is not None and len(r.plan.steps) > 0
 
 

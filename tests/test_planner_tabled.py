@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import time
 from pathlib import Path
 
 import pytest
@@ -40,7 +39,7 @@ def pairs_problem(towers: list[list[str]], goal: str) -> tuple[hddl.Domain, hddl
 
 
 def model_of(d: hddl.Domain, p: hddl.Problem):  # type: ignore[no-untyped-def]
-    return ground(d, p, deadline=time.monotonic() + 30)
+    return ground(d, p)
 
 
 towers_st = st.permutations(BLOCKS).flatmap(
@@ -85,7 +84,7 @@ def test_tabled_and_orbit_agree_with_progression(towers: list[list[str]], goal: 
     model = model_of(d, p)
     sym = Symmetry(model)
     assert not sym.trivial
-    r = _run(tabled_search(model, Limits(time.monotonic() + 30), min_actions(model), sym))
+    r = _run(tabled_search(model, Limits(max_nodes=BUDGET), min_actions(model), sym))
     if r.outcome == Outcome.UNSOLVABLE:
         assert reference.status is PlanStatus.UNSOLVABLE
     else:
@@ -95,7 +94,7 @@ def test_tabled_and_orbit_agree_with_progression(towers: list[list[str]], goal: 
 def test_orbit_search_proves_tall_towers_unreachable() -> None:
     d, p = pairs_problem([["a"], ["b"], ["c"], ["d"]], "(on a b) (on b c)")
     model = model_of(d, p)
-    r = _run(tabled_search(model, Limits(time.monotonic() + 30), min_actions(model), Symmetry(model)))
+    r = _run(tabled_search(model, Limits(max_nodes=BUDGET), min_actions(model), Symmetry(model)))
     assert r.outcome == Outcome.UNSOLVABLE
     assert plan(d, p, timeout=None, max_nodes=BUDGET).status is PlanStatus.UNSOLVABLE
 
@@ -104,7 +103,7 @@ def test_orbit_search_gives_up_when_a_renamed_goal_is_reachable() -> None:
     # a new three-block tower is out of reach, but its renaming c/b/a stands from the start
     d, p = pairs_problem([["a", "b", "c"], ["d"]], "(on a b) (on b c)")
     model = model_of(d, p)
-    r = _run(tabled_search(model, Limits(time.monotonic() + 30), min_actions(model), Symmetry(model)))
+    r = _run(tabled_search(model, Limits(max_nodes=BUDGET), min_actions(model), Symmetry(model)))
     assert r.outcome == Outcome.BOUNDED
     assert plan(d, p, timeout=None, max_nodes=BUDGET, search="dfs").status is PlanStatus.UNSOLVABLE
     assert plan(d, p, timeout=None, max_nodes=BUDGET).status is PlanStatus.UNSOLVABLE
@@ -173,7 +172,7 @@ def test_tables_reach_a_fixpoint_through_same_state_recursion() -> None:
     assert hddl.verify(d, p, r.plan).ok
     assert [s.name for s in r.plan.steps if s.name != "noop"] == ["set-p", "set-q"]
     model = model_of(d, p)
-    tables = Tables(model, _TO(model, min_actions(model)).order, Limits(time.monotonic() + 30))
+    tables = Tables(model, _TO(model, min_actions(model)).order, Limits(max_nodes=BUDGET))
     t = next(i for i, g in enumerate(model.tasks) if g.name == "t") + len(model.actions)
     ends = tables.run(t, model.init)
     names = {frozenset(f for i, f in enumerate(model.facts) if s >> i & 1) for s in ends}

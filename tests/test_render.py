@@ -374,7 +374,7 @@ def _walk(w: World, choices: list[int]) -> list[tuple[str, list[str]]]:
     return plan
 
 
-@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(st.lists(st.integers(min_value=0, max_value=50), min_size=1, max_size=5))
 def test_any_plan_one_keyframe_per_state(tmp_path: Path, choices: list[int]) -> None:
     w = world("blocks-domain.pddl", "blocks-3.pddl")

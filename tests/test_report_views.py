@@ -10,6 +10,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 import hddl
 import vision2htn
@@ -41,7 +42,8 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
         for n in names:
             shutil.copy(BW / "problems" / "basic" / f"{n}.pddl", problems / level)
     ev = vision2htn.evaluate(learn / "domain.hddl", problems, tasks=BW / "tasks.pddl",
-                             pddl_domain=BW / "domain.pddl", jobs=1, timeout=30)
+                             pddl_domain=BW / "domain.pddl", jobs=1, timeout=None,
+                             max_nodes=BUDGET)
     ev.write(run / "evaluation.json")
     return run
 
