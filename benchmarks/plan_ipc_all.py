@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/plan_ipc_all.py [--per-domain N] [--only TEXT] [--timeout 60] [--jobs 2]
-                                      [--memory-mb 4000] [--out RESULTS.json]
+                                      [--memory-mb 4000] [--max-nodes N] [--out RESULTS.json]
 
 The set: every problem of every domain of ``$HDDL_CORPORA/ipc2020`` (default
 ``../shared/corpora`` beside the checkout), ``total-order/`` and ``partial-order/``, or the first
@@ -22,6 +22,9 @@ with :func:`hddl.verify` and, when ``pandaPIparser`` is on PATH, with
 :func:`hddl.backends.panda.verify`; when PANDA's whole chain (``pandaPIparser``,
 ``pandaPIgrounder``, ``pandaPIengine``) is on PATH it also solves the problem with
 :func:`hddl.backends.panda.plan` under the same limit (else that column says "not installed").
+``--max-nodes N`` adds a search budget (``node-limit`` rows, counted with the timeouts); with
+``--timeout 0`` there is no deadline, so every verdict is the same on every machine (the test of
+this script runs so; PANDA's chain, which has only a clock, then gets 60 s).
 
 Output: a Markdown table per track and domain (tried, solved, verified by ``hddl.verify`` and by
 ``pandaPIparser``, timeouts, memouts, unsolvable, errors, missing, median and maximum planner time of the
@@ -200,6 +203,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
         _cap_memory(float(job["memory_mb"]))
     domain_path, problem_path = Path(job["domain"]), Path(job["problem"])
     timeout = float(job["timeout"])
+    max_nodes = job.get("max_nodes")
     row: dict[str, Any] = {"status": "error", "time": None, "time_ground": None, "length": None,
                            "verified": None, "panda_verified": None, "message": ""}
     try:
@@ -219,7 +223,8 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
         # address-space cap stays as the backstop for what the budget does not watch
         # (verification, parsing) — MemoryError -> MEMOUT
         budget = float(job["memory_mb"]) if job.get("memory_mb") else None
-        r = hddl.plan(d, p, timeout=timeout, memory_mb=budget)
+        r = hddl.plan(d, p, timeout=timeout if timeout > 0 or not max_nodes else None,
+                      memory_mb=budget, max_nodes=max_nodes or None)
     except Exception as exc:
         row.update(_failure(exc, "plan"))
         return row
@@ -243,7 +248,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
         else:
             row["panda_verified"] = NOT_INSTALLED
     if panda.find_grounder() is not None and panda.find_engine() is not None and panda.find_parser():
-        pr = panda.plan(domain_path, problem_path, timeout=timeout)
+        pr = panda.plan(domain_path, problem_path, timeout=timeout if timeout > 0 else 60.0)
         row["panda_status"] = pr.status.value
         row["panda_time"] = pr.stats.time_total
     else:
@@ -286,7 +291,7 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "verified": sum(1 for r in solved if r.get("verified") is True),
         "panda_verified": sum(1 for r in solved if r.get("panda_verified") == "valid"),
         "panda_parser": not any(r.get("panda_verified") == NOT_INSTALLED for r in solved),
-        "timeouts": sum(1 for r in tried if r["status"] == "timeout"),
+        "timeouts": sum(1 for r in tried if r["status"] in ("timeout", "node-limit")),
         "unsolvable": sum(1 for r in tried if r["status"] == "unsolvable"),
         "memouts": sum(1 for r in tried if r["status"] == "memout"),
         "errors": sum(1 for r in tried if r["status"] in _ERRORS),
@@ -363,7 +368,8 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
     record = {**machine(), "command": " ".join(["python", "benchmarks/plan_ipc_all.py",
                                                  *sys.argv[1:]]) if args.argv is None else
               "main(" + repr(args.argv) + ")", "jobs": args.jobs, "timeout": args.timeout,
-              "memory_mb": args.memory_mb}
+              "memory_mb": args.memory_mb,
+              **({"max_nodes": args.max_nodes} if args.max_nodes else {})}
     runs.append(record)
     todo: list[Problem] = []
     for item in chosen:
@@ -381,9 +387,14 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
           f"{record['load']}", file=sys.stderr, flush=True)
     if args.out:
         write_rows(args.out, rows, runs)
+    # without a deadline the unit's hard limit only guards against a hang: the budget at 200
+    # expansions a second (machines do tens of thousands), at least 15 minutes
+    limit = (args.timeout if args.timeout > 0 or not args.max_nodes
+             else max(900.0, args.max_nodes / 200)) + SLACK
     units = [Unit(index=i, payload={"domain": str(item.domain), "problem": str(item.problem),
-                                     "timeout": args.timeout, "memory_mb": args.memory_mb},
-                  limit=args.timeout + SLACK)
+                                     "timeout": args.timeout, "memory_mb": args.memory_mb,
+                                     "max_nodes": args.max_nodes},
+                  limit=limit)
              for i, item in enumerate(todo)]
 
     def on_outcome(unit: Unit[Any], outcome: Outcome[Any]) -> None:
@@ -419,7 +430,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--per-domain", type=int, default=None, metavar="N",
                     help="the first N problems of each domain (default: all)")
     ap.add_argument("--only", default=None, help="the problems whose track/domain/file contains TEXT")
-    ap.add_argument("--timeout", type=float, default=60.0, help="seconds per problem (default 60)")
+    ap.add_argument("--timeout", type=float, default=60.0,
+                    help="seconds per problem (default 60; 0 with --max-nodes: no deadline)")
+    ap.add_argument("--max-nodes", type=int, default=None, metavar="N",
+                    help="search budget per problem (planner expansions; node-limit when used up)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--memory-mb", type=float, default=4000.0,
                     help="memory bound per worker in MiB (default 4000; 0: none)")

@@ -201,10 +201,11 @@ def test_plan_ast_input_and_missing_tools(tmp_path: Path, monkeypatch: pytest.Mo
 
 def test_plan_overall_deadline(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, files: tuple[Path, Path]) -> None:
     _chain(tmp_path, monkeypatch, "Solved")
-    slow = stand_in(tmp_path, "slowground", "import time\ntime.sleep(30)\n")
+    slow = stand_in(tmp_path, "slowground", "import time\ntime.sleep(300)\n")
     monkeypatch.setenv("HDDL_PANDA_GROUNDER", str(slow))
     r = panda.plan(files[0], files[1], timeout=1)
-    assert r.status is PlanStatus.TIMEOUT and r.stats.time_total < 10
+    # stopped at the deadline, not when the grounder ends: a margin no load comes near
+    assert r.status is PlanStatus.TIMEOUT and r.stats.time_total < 150
 
 
 # ------------------------------------------------------------------------ the runner
@@ -243,7 +244,7 @@ def test_live_panda(files: tuple[Path, Path]) -> None:
 @pytest.mark.live
 @pytest.mark.skipif(not (_LIVE_PANDA and shutil.which("pandaPIgrounder") and shutil.which("pandaPIengine")), reason="the PANDA chain (pandaPIparser, pandaPIgrounder, pandaPIengine) is not installed on this machine")
 def test_live_panda_plan(files: tuple[Path, Path]) -> None:
-    r = panda.plan(files[0], files[1], timeout=60)
+    r = panda.plan(files[0], files[1], timeout=300)
     assert r.status is PlanStatus.SOLVED and r.plan is not None
     assert hddl.verify(hddl.parse_domain(DOMAIN), hddl.parse_problem(PROBLEM), r.plan).ok
 

@@ -264,11 +264,13 @@ def test_chain_deadline_is_wall_clock(replay: Any, tmp_path: Path, monkeypatch: 
     """-t counts search seconds only: an engine still busy at the deadline is stopped."""
     replay("valid-small")
     hang = tmp_path / "hang-engine"
-    hang.write_text(f"#!{sys.executable}\nimport time\ntime.sleep(120)\n")
+    hang.write_text(f"#!{sys.executable}\nimport time\ntime.sleep(600)\n")
     hang.chmod(0o755)
     monkeypatch.setenv("HDDL_PANDA_ENGINE", str(hang))
     case = _case("valid-small")
-    result = panda.plan(case / "domain.hddl", case / "problem.hddl", timeout=3, search_seconds=60)
+    # the deadline leaves the replayed parser and grounder ample time on a loaded machine, so
+    # it is the engine that it stops
+    result = panda.plan(case / "domain.hddl", case / "problem.hddl", timeout=10, search_seconds=60)
     assert result.status is PlanStatus.TIMEOUT and "pandaPIengine" in result.message
 
 

@@ -10,6 +10,7 @@ from types import ModuleType
 from typing import Any
 
 import pytest
+from budgets import BUDGET
 
 from tests.conftest import require_corpora
 
@@ -38,7 +39,9 @@ def _rows(path: Path) -> list[dict[str, Any]]:
 def test_first_transport_problem_solved_verified_and_resumed(
         bench: ModuleType, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "rows.json"
-    args = ["--per-domain", "1", "--only", "total-order/Transport/", "--timeout", "30",
+    # a node budget and no deadline: the verdict is the same on every machine and load
+    args = ["--per-domain", "1", "--only", "total-order/Transport/", "--timeout", "0",
+            "--max-nodes", str(BUDGET),
             "--jobs", "1", "--out", str(out)]
     assert bench.main(args) == 0
     rows = _rows(out)

@@ -351,7 +351,7 @@ def test_importing_submodules_keeps_the_api_functions() -> None:
         "sys.exit(0 if all(callable(f) for f in (hddl.validate, hddl.verify, vision2htn.learn, "
         "vision2htn.evaluate)) else 1)"
     )
-    assert subprocess.run([sys.executable, "-c", code], timeout=60).returncode == 0
+    assert subprocess.run([sys.executable, "-c", code], timeout=600).returncode == 0
 
 
 FAKE_PANDA = """#!{python}

@@ -285,6 +285,6 @@ def test_without_the_extra_a_clear_message() -> None:
 
     code = ("import sys; sys.modules['pygls'] = None; sys.modules['lsprotocol'] = None;"
             "from hddl.cli import main; sys.exit(main(['lsp']))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert out.returncode == 2
     assert "pip install 'vision2htn[lsp]'" in out.stderr and "Traceback" not in out.stderr

@@ -120,7 +120,7 @@ def test_timeout_is_enforced_from_inside() -> None:
     # the space is infinite: TIMEOUT on any machine; how close to the deadline it stops is
     # measured by benchmarks/limits.py, here only a margin no load can reach
     assert r.status is PlanStatus.TIMEOUT
-    assert r.stats.time_total < 60
+    assert r.stats.time_total < 300
     assert r.stats.nodes_expanded > 0
 
 

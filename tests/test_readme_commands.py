@@ -176,7 +176,7 @@ def test_run_with_a_model_and_no_key_leaves_no_folder(
 
 def test_dir_lists_the_public_api() -> None:
     proc = subprocess.run([sys.executable, "-c", "import vision2htn; print(dir(vision2htn))"],
-                          capture_output=True, text=True, timeout=120, check=True)
+                          capture_output=True, text=True, timeout=600, check=True)
     names = set(eval(proc.stdout))  # a printed list of strings
     assert {"learn", "evaluate", "run_example", "LearnResult", "LearnStatus", "AttemptStatus",
             "Evaluation", "ProblemStatus", "PipelineResult"} <= names

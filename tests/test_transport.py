@@ -132,8 +132,9 @@ def test_anthropic_529_is_retried(server: FakeLLMServer) -> None:
 
 
 def test_timeout_is_retried(server: FakeLLMServer) -> None:
-    server.push(stall(1.0), text("ok"))
-    t, sleeps = make(server, timeout=0.3)
+    # a stall far past the read timeout, and a timeout the retried reply meets on any load
+    server.push(stall(30.0), text("ok"))
+    t, sleeps = make(server, timeout=1.0)
     c = t.complete(SPECS["openai"], REQ)
     assert c.text == "ok" and c.http[0].error == "timeout" and len(sleeps) == 1
 

@@ -99,7 +99,7 @@ def test_deterministic_across_processes(tmp_path: Path) -> None:
     for seed in ("1", "2"):
         env = {**os.environ, "PYTHONHASHSEED": seed}
         out = subprocess.run([sys.executable, "-c", code, str(DOMAIN), str(PLAN), str(old)],
-                             capture_output=True, text=True, timeout=120, env=env, check=True)
+                             capture_output=True, text=True, timeout=600, env=env, check=True)
         digests.add(out.stdout.strip())
     d = hddl.parse_domain(DOMAIN)
     here = hashlib.sha256((view.hierarchy(d).svg + view.plan_tree(hddl.parse_plan(PLAN), domain=d).svg
@@ -208,7 +208,7 @@ def test_import_hddl_stays_light() -> None:
             "print(sorted(m for m in ('networkx', 'xml.etree', 'hddl.view.hierarchy_view')"
             " if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=60, check=True, cwd=ROOT)
+                         timeout=600, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]"
 
 

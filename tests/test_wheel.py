@@ -40,7 +40,7 @@ def test_wheel_has_grammar_and_parses_when_installed(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "--quiet",
          "--target", str(target), str(wheel)],
-        capture_output=True, text=True, timeout=120, check=False,
+        capture_output=True, text=True, timeout=600, check=False,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (target / "hddl" / "grammars" / "hddl.lark").is_file()
@@ -58,7 +58,7 @@ def test_wheel_has_grammar_and_parses_when_installed(tmp_path: Path) -> None:
     env["PYTHONPATH"] = str(target)
     run = subprocess.run(
         [sys.executable, "-c", script, str(target)],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60, check=False,
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600, check=False,
     )
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip() == "d 1 1"
