@@ -266,6 +266,12 @@ def test_the_budget_is_on_top_of_the_memory_in_use() -> None:
     del held
 
 
+def peak_mb() -> float:
+    """The peak resident size (``VmHWM``) since the last reset through ``/proc/self/clear_refs``."""
+    with open("/proc/self/status", encoding="ascii") as f:
+        return next(int(line.split()[1]) / 1024 for line in f if line.startswith("VmHWM:"))
+
+
 def _child(body: str) -> list[str]:
     """Run ``body`` in a fresh interpreter (its memory figures are its own); its stdout words."""
     script = f"import sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n" + textwrap.dedent(body)
@@ -274,27 +280,65 @@ def _child(body: str) -> list[str]:
                           timeout=1_800, check=True).stdout.split()
 
 
-def test_memory_limit_holds_for_real() -> None:
-    """An 8-parameter action over 30 objects with a budget of 150 MiB: MEMOUT while grounding
-    (it used to grow to gigabytes and end in TIMEOUT), the growth within 10 % of the budget."""
+@pytest.mark.parametrize(
+    ("phase", "setup", "budget"),
+    [
+        # an 8-parameter action over 30 objects: it used to grow to gigabytes and end in TIMEOUT
+        ("grounding", "d, p = wide_action(8, 30); kw = {}", 150),
+        # an infinite partial-order space: the open list grows with every node
+        ("searching", "d = hddl.parse_domain(FIX / 'infinite-po-domain.hddl');"
+         " p = hddl.parse_problem(FIX / 'infinite-po.hddl'); kw = {'search': 'gbfs'}", 20),
+    ],
+)
+def test_memory_limit_holds_for_real(phase: str, setup: str, budget: int) -> None:
+    """A real run into its memory budget: MEMOUT in that phase, the growth within 10 % of the
+    budget (deterministic: no deadline, so the same allocations every time)."""
+    if not Path("/proc/self/clear_refs").exists():
+        pytest.skip("needs Linux's /proc/self/clear_refs to measure the peak of one call")
     out = _child(
-        """
-        import resource
-        from test_limits import wide_action
+        f"""
+        import hddl
+        from test_limits import FIX, wide_action, peak_mb
         from hddl.planner import plan
         from hddl.planner.limits import resident_mb
-        d, p = wide_action(8, 30)
+        {setup}
         base = resident_mb()
-        # the peak so far (building the parser peaks higher than it stays) is below base + 150
-        assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 < base + 150
-        r = plan(d, p, timeout=None, memory_mb=150)
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(r.status.value, r.message.endswith("while grounding"), round((peak - base) / 150, 3))
+        # the peak from here on (building the parser and importing peaks higher than it stays)
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        r = plan(d, p, timeout=None, memory_mb={budget}, **kw)
+        print(r.status.value, r.message.endswith("while {phase}"), round((peak_mb() - base) / {budget}, 3))
         """
     )
     assert out[:2] == ["memout", "True"]
     # it did reach the budget (the two readings differ by a page or so), and not far past it
     assert 0.95 <= float(out[2]) <= 1.10
+
+
+def test_reading_gets_finer_near_the_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every 256 expansions far from the budget, every 16 past three quarters of it."""
+    used = [0.0]
+    reads: list[int] = []
+    lim = Limits(memory_mb=100)
+
+    def reading() -> float:
+        reads.append(lim.expanded)
+        return lim.memory_base + used[0]
+
+    monkeypatch.setattr(limits_mod, "resident_mb", reading)
+    for _ in range(1_024):
+        lim.tick()
+    assert reads == [256, 512, 768, 1_024]
+    used[0] = 80.0
+    reads.clear()
+    for _ in range(1_024):
+        lim.tick()
+    # read at 1,280 (past three quarters), then every 16 up to 2,048
+    assert reads[:3] == [1_280, 1_296, 1_312] and len(reads) == 49
+    used[0] = 101.0
+    with pytest.raises(Stop):
+        for _ in range(16):
+            lim.tick()
 
 
 def test_cli_memory_limit_is_the_process_ceiling(tmp_path: Path) -> None:

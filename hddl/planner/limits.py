@@ -1,10 +1,11 @@
 """The limits of one planner run — deadline, memory, node budget — shared by every phase.
 
 The grounder and the searches call :meth:`Limits.step` (or :meth:`Limits.tick` for a search
-expansion) inside every loop that can run long; every 256 steps it reads the clock, every 1,024
-the process's resident memory.  A limit that is hit raises :class:`Stop` with the outcome
-(``timeout``, ``memout``, ``node-limit``), so a phase never outlives the limit by more than 256
-steps of its innermost loop.
+expansion) inside every loop that can run long; every 256 steps it reads the clock, and the
+process's resident memory every 1,024 grounding steps or 256 search expansions — every 16 once
+three quarters of the memory budget are used.  A limit that is hit raises :class:`Stop` with
+the outcome (``timeout``, ``memout``, ``node-limit``), so a phase never outlives the limit by
+more than 256 steps of its innermost loop (16 near the memory budget).
 
 The memory limit is a budget for the run, not a ceiling for the process: ``memory_mb`` is what
 the run may add to the resident memory in use when it starts (:attr:`Limits.memory_base`).
@@ -37,8 +38,12 @@ __all__ = ["INF", "Limits", "Stop", "resident_mb"]
 INF = float("inf")
 #: the clock is read every this many steps (a power of two minus one: a mask)
 CLOCK_MASK = 0xFF
-#: memory is read every this many steps
+#: memory is read every this many grounding steps
 MEMORY_MASK = 0x3FF
+#: ... and every this many steps (expansions or grounding steps) once the run has used
+#: :data:`NEAR` of its memory budget, so the last stretch before the budget is short
+NEAR_MASK = 0xF
+NEAR = 0.75
 
 try:
     _PAGE_MB = os.sysconf("SC_PAGE_SIZE") / (1024.0 * 1024.0)
@@ -106,8 +111,8 @@ class Limits:
     >>> lim.check_memory()  # far below the budget: no Stop
     """
 
-    __slots__ = ("deadline", "expanded", "generated", "max_nodes", "memory_base", "memory_mb",
-                 "steps")
+    __slots__ = ("_mask", "_near", "deadline", "expanded", "generated", "max_nodes",
+                 "memory_base", "memory_mb", "steps")
 
     def __init__(
         self, deadline: float = INF, memory_mb: float | None = None, max_nodes: int | None = None
@@ -121,6 +126,10 @@ class Limits:
         self.generated = 0
         #: grounding steps (join rows, instantiations, pruning passes)
         self.steps = 0
+        # the steps at which step() and tick() look at anything (a mask); finer near the
+        # memory budget
+        self._mask = CLOCK_MASK
+        self._near = False
 
     @property
     def by_work(self) -> bool:
@@ -137,8 +146,14 @@ class Limits:
 
     def check_memory(self) -> None:
         """Raise ``memout`` if the run has used up its memory budget."""
-        if self.memory_mb is not None and resident_mb() - self.memory_base > self.memory_mb:
+        if self.memory_mb is None:
+            return
+        used = resident_mb() - self.memory_base
+        if used > self.memory_mb:
             raise Stop("memout")
+        if used > NEAR * self.memory_mb and not self._near:
+            self._near = True
+            self._mask = NEAR_MASK
 
     def stopped(self) -> str | None:
         """The outcome (``timeout``, ``memout``) if the deadline has passed or the memory
@@ -153,21 +168,24 @@ class Limits:
 
     def step(self) -> None:
         """One step of a loop that can be long (grounding): the clock every 256 steps, the
-        memory every 1,024."""
+        memory every 1,024 (every 16 near the budget)."""
         self.steps = n = self.steps + 1
-        if not n & CLOCK_MASK:
-            if time.monotonic() > self.deadline:
+        if not n & self._mask:
+            if not n & CLOCK_MASK and time.monotonic() > self.deadline:
                 raise Stop("timeout")
-            if not n & MEMORY_MASK and self.memory_mb is not None:
+            if self.memory_mb is not None and (self._near or not n & MEMORY_MASK):
                 self.check_memory()
 
     def tick(self) -> None:
-        """One search expansion: the node budget, and the clock and memory as in :meth:`step`."""
+        """One search expansion: the node budget, and the clock and the memory every 256
+        expansions (an expansion costs far more than a grounding step, and a search's memory
+        grows with every node, so it is read as often as the clock; every 16 near the
+        budget)."""
         self.expanded = n = self.expanded + 1
         if self.max_nodes is not None and n > self.max_nodes:
             raise Stop("node-limit")
-        if not n & CLOCK_MASK:
-            if time.monotonic() > self.deadline:
+        if not n & self._mask:
+            if not n & CLOCK_MASK and time.monotonic() > self.deadline:
                 raise Stop("timeout")
-            if not n & MEMORY_MASK and self.memory_mb is not None:
+            if self.memory_mb is not None:
                 self.check_memory()
