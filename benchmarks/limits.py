@@ -13,12 +13,15 @@ in the child and parsed *before* the clock starts):
 * ``self-1m`` — a method with 1,000,000 subtasks naming its own task (grounding ran past 180 s);
 * ``wide-8x30`` — an 8-parameter action over 30 objects (30^8 bindings) under ``--memory-mb``
   (it grew to 3.4 GB and reported TIMEOUT);
-* ``search-po`` — an infinite partial-order search space (the search's own checks).
+* ``search-po`` — an infinite partial-order search space (the search's own checks);
+* ``search-po-memory`` — the same space under ``--memory-mb`` with greedy best-first search
+  (its open list grows with every node): the memory budget while searching.
 
 For the deadline scenarios the figure is ``overrun = time_total - timeout`` (goal: < 1 s); for
 the memory one, ``(peak - start) / limit``: the growth of the child's resident memory from the
 start of the call (``hddl.plan``'s ``memory_mb`` is what the run may add to it) to its peak
-from ``getrusage``, over the limit (goal: <= 1.10).  The machine is shared, so
+(``VmHWM`` after resetting it through ``/proc/self/clear_refs``; elsewhere ``getrusage``), over
+the limit (goal: <= 1.10).  The machine is shared, so
 the overrun includes waiting for the CPU: note the load average printed with the results.
 """
 
@@ -64,22 +67,33 @@ elif name == "wide-8x30":
     p = hddl.parse_problem(f"(define (problem q) (:domain d) (:objects {objs})"
         " (:htn :ordered-subtasks (t)) (:init))")
     kw = {"timeout": 600, "memory_mb": memory}
-else:  # search-po
+else:  # search-po, search-po-memory
     fix = hddl.__file__.rsplit("/hddl/", 1)[0] + "/tests/fixtures/planner/"
     d = hddl.parse_domain(fix + "infinite-po-domain.hddl")
     p = hddl.parse_problem(fix + "infinite-po.hddl")
-    kw = {"timeout": timeout}
+    kw = ({"timeout": timeout} if name == "search-po" else
+          {"timeout": 600, "memory_mb": memory, "search": "gbfs"})
 from hddl.planner.limits import resident_mb
 base = resident_mb()
+try:  # Linux: reset the peak, so it is this call's (not the imports')
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+    hwm = True
+except OSError:
+    hwm = False
 start = time.monotonic()
 r = hddl.plan(d, p, **kw)
 wall = time.monotonic() - start
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+if hwm:
+    with open("/proc/self/status") as f:
+        peak = next(int(l.split()[1]) / 1024 for l in f if l.startswith("VmHWM:"))
+else:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps({"status": r.status.value, "message": r.message, "wall": wall,
                   "time_ground": r.stats.time_ground, "peak_mb": peak, "start_mb": base}))
 """
 
-SCENARIOS = ("subtasks-8000", "self-1m", "wide-8x30", "search-po")
+SCENARIOS = ("subtasks-8000", "self-1m", "wide-8x30", "search-po", "search-po-memory")
 
 
 def run(name: str, timeout: float, memory_mb: float) -> dict[str, Any]:
@@ -90,7 +104,7 @@ def run(name: str, timeout: float, memory_mb: float) -> dict[str, Any]:
     if proc.returncode != 0:
         return {"scenario": name, "status": "crashed", "message": proc.stderr.strip()[-300:]}
     row: dict[str, Any] = {"scenario": name, **json.loads(proc.stdout.strip().splitlines()[-1])}
-    if name == "wide-8x30":
+    if name in ("wide-8x30", "search-po-memory"):
         row["limit"] = f"{memory_mb:g} MiB"
         row["figure"] = f"growth/limit {(row['peak_mb'] - row['start_mb']) / memory_mb:.3f}"
     else:
