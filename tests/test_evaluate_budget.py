@@ -125,10 +125,15 @@ def test_cli_max_nodes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     root = _problems(tmp_path, ("tower-of-three",))
     args = ["evaluate", str(BW / "domain.hddl"), "--problems", str(root), "--tasks",
             str(BW / "tasks.pddl"), "--jobs", "1", "--json", "--timeout", "0"]
-    assert main([*args, "--max-nodes", "1"]) == 1
+    assert main([*args, "--max-nodes", "1", "-o", str(tmp_path / "ev")]) == 1
     doc = json.loads(capsys.readouterr().out)
     assert doc["max_nodes"] == 1 and doc["timeout"] is None
     assert doc["results"][0]["status"] == "node-limit"
+    # the report names the limits and the status
+    assert main(["report", str(tmp_path / "ev")]) == 0
+    capsys.readouterr()
+    report = (tmp_path / "ev" / "report.md").read_text(encoding="utf-8")
+    assert "1 nodes, no deadline per problem" in report and "node-limit" in report
     assert main([*args, "--max-nodes", str(BUDGET)]) == 0
     assert json.loads(capsys.readouterr().out)["results"][0]["status"] == "solved"
 
