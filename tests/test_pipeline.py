@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 import hddl
 from conftest import EXAMPLES
@@ -16,7 +17,8 @@ from vision2htn.pipeline import PipelineError, run_example
 
 @pytest.mark.slow
 def test_blocksworld_offline_pipeline_solves_every_problem_set(tmp_path: Path) -> None:
-    result = run_example(EXAMPLES / "blocksworld", tmp_path / "run", jobs=2)
+    result = run_example(EXAMPLES / "blocksworld", tmp_path / "run", jobs=2, timeout=None,
+                         max_nodes=BUDGET)
     assert result.ok
     assert result.learn.valid
     assert [p.parent.parent.name for p in result.demos] == ["basic"] * len(result.demos)

@@ -132,8 +132,9 @@ def run_example(
     *,
     model: str = "htn-maker",
     levels: Sequence[str] = ("basic",),
-    timeout: float = 60,
+    timeout: float | None = 60,
     jobs: int | None = None,
+    max_nodes: int | None = None,
     cache: str | os.PathLike[str] | None = None,
     request_timeout: float | None = None,
     run_timeout: float | None = None,
@@ -146,6 +147,8 @@ def run_example(
     ``levels``: which demonstrations to learn from (the study's visual-input levels).
     ``model``: ``htn-maker`` (offline) or any provider spec of :func:`vision2htn.learn`.
     ``request_timeout`` / ``run_timeout``: the model requests' deadlines (see :func:`vision2htn.learn`).
+    ``timeout`` and ``max_nodes``: the planner's limits per problem in the evaluation (see
+    :func:`vision2htn.evaluate`; ``timeout=None`` with ``max_nodes``: no deadline).
     Writes ``out_dir/learn/`` (the learning run folder), ``out_dir/evaluation.json`` and
     ``evaluation.jsonl``, ``out_dir/report.md`` and ``report.html``, and ``out_dir/pipeline.json``.
     ``check_problems``: the demonstration problems of the semantic stage (default: the example's
@@ -208,6 +211,7 @@ def run_example(
             ex / "problems",
             tasks=tasks if tasks.is_file() else None,
             timeout=timeout,
+            max_nodes=max_nodes,
             jobs=jobs,
             out=out / "evaluation.jsonl",
             pddl_domain=ex / "domain.pddl",

@@ -23,7 +23,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="basic",
         help="comma-separated demonstration levels to learn from (default: basic)",
     )
-    parser.add_argument("--timeout", type=float, default=60, help="planner seconds per problem")
+    parser.add_argument("--timeout", type=float, default=60,
+                        help="planner seconds per problem (0 with --max-nodes: no deadline)")
+    parser.add_argument("--max-nodes", type=int, default=None, metavar="N",
+                        help="planner expansions per problem (node-limit when used up)")
     parser.add_argument(
         "--request-timeout", type=float, default=None, metavar="SECONDS",
         help="overall deadline of one model request (default: 600; model learners only)",
@@ -57,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
             args.out,
             model=args.model,
             levels=levels,
-            timeout=args.timeout,
+            timeout=args.timeout if args.timeout > 0 or args.max_nodes is None else None,
+            max_nodes=args.max_nodes,
             jobs=args.jobs,
             cache=args.cache,
             request_timeout=args.request_timeout,
