@@ -64,10 +64,11 @@ def plan(
     ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first and, on totally
     ordered models, tabled and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"`` or
     ``"tabled"`` or ``"orbit"`` (totally ordered models only; orbit search alone proves
-    unsolvability or gives up with TIMEOUT saying why).  ``memory_mb`` is a budget in MiB: what the run
-    may add to the resident memory in use when it starts (memory the caller holds is not
-    charged), checked in every phase (MEMOUT; see :mod:`hddl.planner.limits`).  ``max_nodes`` bounds the search expansions (table
-    computations included): when it runs out the status is NODE_LIMIT.  ``timeout=None`` sets
+    unsolvability or gives up with TIMEOUT saying why).  ``memory_mb`` is a budget in MiB:
+    what the run may add to the resident memory in use when it starts (memory the caller holds
+    is not charged), checked in every phase (MEMOUT; see :mod:`hddl.planner.limits`).
+    ``max_nodes`` bounds the search expansions (table computations included): when it runs out
+    the status is NODE_LIMIT.  ``timeout=None`` sets
     no deadline; the portfolio then shares expansions instead of CPU time, so with
     ``max_nodes`` a run is the same on every machine — what tests should use.  Never raises
     for bad input: the status is ERROR with a message.
