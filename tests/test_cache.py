@@ -66,7 +66,7 @@ def test_safe_across_processes(tmp_path: Path) -> None:
     for p in procs:
         p.start()
     for p in procs:
-        p.join(60)
+        p.join(600)  # a guard against a hang only (spawned children import the suite)
         assert p.exitcode == 0
     c = ReplyCache(path)
     assert len(c) == 76
