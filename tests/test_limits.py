@@ -349,15 +349,17 @@ def test_cli_memory_limit_is_the_process_ceiling(tmp_path: Path) -> None:
     (tmp_path / "p.hddl").write_text(hddl.dumps(p))
     out = _child(
         f"""
-        import contextlib, io, json, resource
+        import contextlib, io, json
         from hddl.cli import main
+        from test_limits import peak_mb
         buf = io.StringIO()
         with contextlib.redirect_stdout(buf):
             code = main(["plan", {str(tmp_path / "d.hddl")!r}, {str(tmp_path / "p.hddl")!r},
                          "--memory-mb", "250", "--timeout", "3600", "--format", "json"])
         doc = json.loads(buf.getvalue())
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(code, doc["status"], round(peak / 250, 3), doc["message"].replace(" ", "_"))
+        # VmHWM: this process's own peak (getrusage's would include the RSS of the process
+        # it was forked from, a big test worker)
+        print(code, doc["status"], round(peak_mb() / 250, 3), doc["message"].replace(" ", "_"))
         """
     )
     assert out[:2] == ["1", "memout"]

@@ -150,9 +150,18 @@ def test_zero_timeout() -> None:
 
 
 def test_memory_limit() -> None:
-    d, p = load("infinite-po", "infinite-po")
-    r = plan(d, p, timeout=None, max_nodes=BUDGET, memory_mb=1)
-    assert r.status is PlanStatus.MEMOUT
+    """In a fresh process: ``memory_mb`` is what the run may add to its process's resident
+    memory, and a long-lived test worker holds freed memory the search would reuse first."""
+    import subprocess
+    import sys
+
+    code = (f"import hddl; from pathlib import Path; F = Path({str(FIX)!r});"
+            "d = hddl.parse_domain(F / 'infinite-po-domain.hddl');"
+            "p = hddl.parse_problem(F / 'infinite-po.hddl');"
+            f"print(hddl.plan(d, p, timeout=None, max_nodes={BUDGET}, memory_mb=1).status.value)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600, check=True).stdout.split()  # a hang guard only
+    assert out == ["memout"]
 
 
 def test_errors_are_statuses_not_exceptions() -> None:
