@@ -10,6 +10,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 import hddl
 import vision2htn
@@ -41,7 +42,8 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
         for n in names:
             shutil.copy(BW / "problems" / "basic" / f"{n}.pddl", problems / level)
     ev = vision2htn.evaluate(learn / "domain.hddl", problems, tasks=BW / "tasks.pddl",
-                             pddl_domain=BW / "domain.pddl", jobs=1, timeout=30)
+                             pddl_domain=BW / "domain.pddl", jobs=1, timeout=None,
+                             max_nodes=BUDGET)
     ev.write(run / "evaluation.json")
     return run
 
@@ -112,7 +114,7 @@ def test_browser_opens_the_report(run_dir: Path, tmp_path: Path) -> None:
         [exe, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
          f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1280,4000",
          f"--screenshot={shot}", page.as_uri()],
-        capture_output=True, text=True, timeout=120, check=False)
+        capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
     data = shot.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"

@@ -29,6 +29,7 @@ from .result import (
     PlanStats,
     PlanStatus,
     grounding_failed,
+    parsing_stopped,
 )
 from .search import Op, Outcome
 from .search import search as _search
@@ -63,9 +64,11 @@ def plan(
     ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first and, on totally
     ordered models, tabled and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"`` or
     ``"tabled"`` or ``"orbit"`` (totally ordered models only; orbit search alone proves
-    unsolvability or gives up with TIMEOUT saying why).  ``memory_mb`` bounds the resident memory
-    of the process in every phase (MEMOUT).  ``max_nodes`` bounds the search expansions (table
-    computations included): when it runs out the status is NODE_LIMIT.  ``timeout=None`` sets
+    unsolvability or gives up with TIMEOUT saying why).  ``memory_mb`` is a budget in MiB:
+    what the run may add to the resident memory in use when it starts (memory the caller holds
+    is not charged), checked in every phase (MEMOUT; see :mod:`hddl.planner.limits`).
+    ``max_nodes`` bounds the search expansions (table computations included): when it runs out
+    the status is NODE_LIMIT.  ``timeout=None`` sets
     no deadline; the portfolio then shares expansions instead of CPU time, so with
     ``max_nodes`` a run is the same on every machine — what tests should use.  Never raises
     for bad input: the status is ERROR with a message.
@@ -120,6 +123,11 @@ def _plan(
     except (ParseError, OSError) as exc:
         return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
     assert isinstance(d, Domain) and isinstance(p, Problem)
+    # the parser is not interrupted: whether parsing used up the limits is seen when it returns
+    parsed = not (isinstance(domain, Domain) and isinstance(problem, Problem))
+    stopped = limits.stopped() if parsed else None
+    if stopped is not None:
+        return parsing_stopped(stopped, stats, t0, memory_mb)
     try:
         model = ground(d, p, limits=limits)
     except GROUNDING_FAILURES as exc:
@@ -164,7 +172,8 @@ def _plan(
     message = {
         PlanStatus.UNSOLVABLE: "no plan exists (the search space was exhausted)",
         PlanStatus.TIMEOUT: f"no plan found within {timeout:g} s" if timeout is not None else "",
-        PlanStatus.MEMOUT: f"memory limit of {memory_mb} MiB exceeded",
+        PlanStatus.MEMOUT: f"memory limit of {memory_mb:g} MiB exceeded while searching"
+        if memory_mb is not None else "out of memory while searching",
         PlanStatus.NODE_LIMIT: f"no plan found within {max_nodes} expansions",
     }[status]
     if status is PlanStatus.TIMEOUT and res.note:
