@@ -100,7 +100,7 @@ class HTNMakerOptions:
     prune: bool = True
     #: the planner's search expansions per replay of a demonstration (a node budget, not a
     #: time limit: the learned domain must not depend on the machine's speed or load)
-    replay_nodes: int = 80_000
+    replay_nodes: int = 320_000
     #: the planner's search for the replays (see :func:`hddl.plan`)
     replay_search: str = "auto"
 

@@ -65,7 +65,7 @@ def replay(
     tasks: TaskAnnotations,
     traces: Sequence[Trace],
     *,
-    max_nodes: int = 80_000,
+    max_nodes: int = 320_000,
     search: str = "auto",
 ) -> list[Replay]:
     """Plan each demonstrated problem with ``domain``; see the module documentation.
