@@ -38,7 +38,7 @@ def test_demonstration_to_learned_domain_that_solves_the_example_problems(tmp_pa
         t = Transport(cache_mode="off", env={"OPENAI_API_KEY": "sk-e2e"}, base_urls={"openai": srv.base_url()})
         result = learn(
             [demo.video], BW / "domain.pddl", tasks=BW / "tasks.pddl", model="openai:gpt-4o",
-            keyframes=True, transport=t, out_dir=tmp_path / "run",
+            keyframes=True, transport=t, out_dir=tmp_path / "run", semantic_max_nodes=BUDGET,
         )
         t.close()
         # keyframes: one frame per still state of the demonstration (7 states)

@@ -8,6 +8,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 from fake_llm_server import FakeLLMServer, text
 
 import hddl
@@ -62,6 +63,8 @@ def run(srv: FakeLLMServer, tmp_path: Path, **kw: object):  # type: ignore[no-un
     t = Transport(cache=tmp_path / "cache.sqlite", env=ENV, base_urls={"openai": srv.base_url()},
                   sleep=lambda s: None)
     kw.setdefault("model", "openai:gpt-4o")
+    # verdicts by a node budget, not the clock: the same under any load
+    kw.setdefault("semantic_max_nodes", BUDGET)
     try:
         return learn(None, OC / "domain.pddl", tasks=OC / "tasks.pddl", transport=t, **kw)  # type: ignore[arg-type]
     finally:
@@ -162,7 +165,8 @@ def test_demonstration_trace_drives_a_semantic_repair(server: FakeLLMServer, tmp
     video = bw / "demos" / "basic" / "reverse-three" / "demo.mp4"  # trace.json lies beside it
     t = Transport(cache=tmp_path / "c.sqlite", env=ENV, base_urls={"openai": server.base_url()})
     try:
-        r = learn([video], bw / "domain.pddl", model="openai:gpt-4o", transport=t, max_frames=3)
+        r = learn([video], bw / "domain.pddl", model="openai:gpt-4o", transport=t, max_frames=3,
+                  semantic_max_nodes=BUDGET)
     finally:
         t.close()
     assert r.status is LearnStatus.CONSISTENT
@@ -198,3 +202,14 @@ def test_undecided_check_is_neither_a_pass_nor_repaired(server: FakeLLMServer, t
     assert sem is not None and not sem.consistent and sem.failed == 0 and sem.undecided == 1
     assert "H972" in {d["code"] for d in r.attempts[0].diagnostics}
     assert "0 of 1 semantic check(s) failed, 1 undecided" in r.message
+
+
+def test_check_out_of_its_node_budget_is_undecided(server: FakeLLMServer, tmp_path: Path) -> None:
+    """The real planner with a node budget too small to decide: undecided, said in nodes."""
+    server.push(text(GOOD))
+    r = run(server, tmp_path, check_problems=[HANDOVER], semantic_max_nodes=2)
+    assert r.status is LearnStatus.VALID and len(server.requests) == 1
+    sem = r.attempts[0].semantic
+    assert sem is not None and sem.undecided == 1 and sem.failed == 0
+    assert sem.lines == ["problem handover-dish: no plan within 2 nodes"]
+    assert r.settings["semantic_max_nodes"] == 2

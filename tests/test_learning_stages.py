@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 
 import hddl
 from vision2htn.learning import AttemptStatus, LearnOptions, check_reply
@@ -99,9 +100,32 @@ def test_unused_actions_and_problem_checks() -> None:
     assert unused_actions(d) == []
     tasks = hddl.parse_tasks((OC / "tasks.pddl").read_text())
     probs = tuple((p.stem, hddl.parse_problem(p.read_text())) for p in sorted((OC / "problems" / "basic").glob("*.pddl"))[:2])
-    rep = check(d, SemanticContext(problems=probs, tasks=tasks, budget=20))
+    rep = check(d, SemanticContext(problems=probs, tasks=tasks, max_nodes=BUDGET))
     assert rep.consistent and [o.verdict for o in rep.outcomes] == ["passed", "passed"]
     assert all(o.distance == 0 for o in rep.outcomes) and rep.report.diagnostics == []
+
+
+def test_node_budget_decides_without_a_clock() -> None:
+    """With ``max_nodes`` no check has a deadline: a spent time budget changes nothing, and a
+    check that runs out of nodes is undecided, said in nodes (the same on every machine)."""
+    d = hddl.parse_domain((OC / "domain.hddl").read_text())
+    tasks = hddl.parse_tasks((OC / "tasks.pddl").read_text())
+    probs = tuple((p.stem, hddl.parse_problem(p.read_text())) for p in sorted((OC / "problems" / "basic").glob("*.pddl"))[:1])
+    trace = load_demo_trace(BW / "demos" / "basic" / "reverse-three" / "trace.json", PDDL)
+    bw = hddl.parse_domain(GOOD)
+    # budget=0: every check would get only MIN_CHECK_SECONDS; with a node budget none has a deadline
+    assert check(d, SemanticContext(problems=probs, tasks=tasks, budget=0.0, max_nodes=BUDGET)).consistent
+    assert check(bw, SemanticContext(traces=(trace,), budget=0.0, max_nodes=BUDGET)).consistent
+    rep = check(d, SemanticContext(problems=probs, tasks=tasks, max_nodes=2))
+    name = probs[0][0]
+    assert [o.verdict for o in rep.outcomes] == ["undecided"] and rep.undecided == 1 and not rep.consistent
+    assert rep.outcomes[0].line == f"problem {name}: no plan within 2 nodes"
+    assert [x.code for x in rep.report.diagnostics] == ["H972"]
+    assert "no plan found within 2 nodes" in rep.report.diagnostics[0].message
+    rep = check(bw, SemanticContext(traces=(trace,), max_nodes=2))
+    assert rep.undecided == 1 and rep.failed == 0
+    assert rep.outcomes[0].line == "trace reverse-three: undecided (no explanation within 2 nodes)"
+    assert "node budget of 2 expansions" in rep.report.diagnostics[0].message
 
 
 def test_problem_that_cannot_be_posed_is_a_finding() -> None:
@@ -109,7 +133,7 @@ def test_problem_that_cannot_be_posed_is_a_finding() -> None:
     d = hddl.parse_domain("(define (domain blocksworld) (:requirements :typing) (:types block) "
                           "(:predicates (clear ?x - block)) (:action noop :parameters (?x - block)))")
     p = hddl.parse_problem((BW / "problems" / "basic" / "move-top-block.pddl").read_text())
-    rep = check(d, SemanticContext(problems=(("move-top-block", p),)))
+    rep = check(d, SemanticContext(problems=(("move-top-block", p),), max_nodes=BUDGET))
     assert not rep.consistent
     assert rep.report.diagnostics[0].code == "H971" and "no goal problem" in rep.report.diagnostics[0].message
 
@@ -159,6 +183,10 @@ def test_command_line_flags_come_from_the_options() -> None:
     assert o.repair.max_repairs == 2 and o.semantic.semantic is False
     assert o.validation.backends == ("native", "panda") and o.model.timeout == 30
     assert o.cache.cache_mode.value == "off" and o.semantic.semantic_budget == 5
+    assert o.semantic.semantic_max_nodes is None
+    assert from_args(parser.parse_args(["--semantic-max-nodes", "5000"])).semantic.semantic_max_nodes == 5000
+    with pytest.raises(ValueError, match="semantic_max_nodes"):
+        from_args(parser.parse_args(["--semantic-max-nodes", "0"]))
     # what is not given keeps the one default
     assert from_args(parser.parse_args([])) == LearnOptions()
     flags = {a for action in parser._actions for a in action.option_strings}
@@ -180,12 +208,12 @@ def _without_method(source: str, name: str) -> str:
 def test_traces_explained_or_not() -> None:
     trace = load_demo_trace(BW / "demos" / "basic" / "reverse-three" / "trace.json", PDDL)
     good = hddl.parse_domain(GOOD)
-    rep = check(good, SemanticContext(traces=(trace,)))
+    rep = check(good, SemanticContext(traces=(trace,), max_nodes=BUDGET))
     assert rep.consistent and rep.outcomes[0].line == "trace reverse-three: explained (6 steps)"
     # without grabbing a block from another one, B can be unstacked only to clear A (and must
     # then be put down): the demonstration's (stack B C) right after (unstack B A) is unexplained
     lacking = hddl.parse_domain(_without_method(GOOD, "m-grab-from-block"))
-    rep = check(lacking, SemanticContext(traces=(trace,)))
+    rep = check(lacking, SemanticContext(traces=(trace,), max_nodes=BUDGET))
     assert not rep.consistent
     d = rep.report.diagnostics[0]
     assert d.code == "H970" and "explains only the first 3 of 6" in d.message

@@ -444,6 +444,7 @@ class LearnSettings(_Model):
     semantic: bool | None = None
     max_semantic_repairs: int | None = Field(default=None, ge=0)
     semantic_budget: float | None = Field(default=None, gt=0)
+    semantic_max_nodes: int | None = Field(default=None, ge=1)
     max_insertions: int | None = Field(default=None, ge=0)
     roots: Literal["auto", "marked", "top", "all"] | None = None
     learner_options: dict[str, Any] | None = None

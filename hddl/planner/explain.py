@@ -35,6 +35,7 @@ from __future__ import annotations
 import enum
 import heapq
 import itertools
+import math
 import os
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -216,7 +217,7 @@ def explain(
     interleave: bool = False,
     goal: bool | None = None,
     max_nodes: int = 200_000,
-    timeout: float = 60.0,
+    timeout: float | None = 60.0,
 ) -> ExplainResult:
     """Is ``actions`` a refinement of the problem's initial task network (or, for a problem
     without ``:htn`` or with ``use_network=False``, of a sequence of root-task instances)?
@@ -230,7 +231,8 @@ def explain(
     in root mode the instances run one after the other, or interleaved with
     ``interleave=True`` (their arguments are free: any objects of the right types).  ``goal``:
     whether the final state must satisfy the problem's ``:goal`` (default: when the problem's
-    network is used).  ``max_nodes`` bounds the search expansions, ``timeout`` its seconds.
+    network is used).  ``max_nodes`` bounds the search expansions, ``timeout`` its seconds
+    (``None``: no deadline, so that the verdict is the same on every machine and under any load).
     Never raises for bad input: ERROR with a message and a diagnostic.
 
     >>> import hddl
@@ -267,10 +269,10 @@ def _explain(
     interleave: bool,
     goal: bool | None,
     max_nodes: int,
-    timeout: float,
+    timeout: float | None,
 ) -> ExplainResult:
     t0 = time.monotonic()
-    deadline = t0 + max(0.0, float(timeout))
+    deadline = math.inf if timeout is None else t0 + max(0.0, float(timeout))
     try:
         d = _load(domain, "domain")
         assert isinstance(d, ast.Domain)
@@ -303,7 +305,7 @@ def _explain(
     if not check_goal:
         p2 = _without_goal(p2)
     try:
-        grounded = ground_with_all_actions(d2, p2, deadline=deadline)
+        grounded = ground_with_all_actions(d2, p2, deadline=None if timeout is None else deadline)
     except GroundTimeout:
         return _result(ExplainStatus.TIMEOUT, "timeout while grounding", t0, len(steps), code="H933")
     except GroundError as exc:

@@ -167,6 +167,7 @@ def semantic_context(
     budget: float,
     max_insertions: int,
     roots: str,
+    max_nodes: int | None = None,
 ) -> SemanticContext:
     return SemanticContext(tuple(traces), tuple(problems), tasks, budget=budget,
-                           max_insertions=max_insertions, roots=roots)
+                           max_nodes=max_nodes, max_insertions=max_insertions, roots=roots)

@@ -219,6 +219,7 @@ class _Run:
             if semantic_on is None:
                 semantic_on = learner_name is None and bool(traces or problems)
             ctx = (semantic_context(traces, problems, tasks_node, budget=o.semantic.semantic_budget,
+                                    max_nodes=o.semantic.semantic_max_nodes,
                                     max_insertions=o.semantic.max_insertions, roots=o.semantic.roots)
                    if semantic_on else None)
             if semantic_on and ctx is not None and not ctx.empty:

@@ -126,6 +126,9 @@ class SemanticOptions(_Group):
     #: None: on for model learners when a demonstration has a trace or problems are given
     semantic: bool | None = Field(default=None, description="run the semantic stage (default: when traces or problems exist)")
     semantic_budget: float = Field(default=10.0, gt=0, description="seconds for all semantic checks of one attempt (shared among them)")
+    #: a node budget makes the stage's verdicts reproducible: no deadline, the same on every
+    #: machine and under any load
+    semantic_max_nodes: int | None = Field(default=None, ge=1, description="search expansions per semantic check, with no deadline, instead of semantic_budget (reproducible verdicts; default: the time budget)")
     max_insertions: int = Field(default=4, ge=0, description="inserted actions task insertion may use to name what is missing")
     roots: Literal["auto", "marked", "top", "all"] = Field(default="auto", description="root tasks of goal problems")
 

@@ -16,7 +16,10 @@ Run on a domain that passed the syntactic stages, for
 
 All checks of one attempt share one budget (``budget``, default 10 s): each check gets what is
 left divided by the checks still to run, so a quick check leaves its time to the later ones and
-the stage adds at most about ``budget`` seconds to an attempt.
+the stage adds at most about ``budget`` seconds to an attempt.  With ``max_nodes`` set instead,
+every check gets that many search expansions and no deadline: its verdict is then the same on
+every machine and under any load (what reproducible runs and tests use), and a check that runs
+out is undecided "no plan within N nodes".
 
 Each finding is a :class:`hddl.Diagnostic` with a registered code (H970–H979) and a concrete
 hint — among others the primitive actions that no method uses, the usual reason the study's
@@ -82,6 +85,8 @@ class SemanticContext:
     #: seconds for all checks of one attempt, shared among them (each gets at least
     #: :data:`MIN_CHECK_SECONDS`)
     budget: float = 10.0
+    #: search expansions per check, with no deadline (None: the time ``budget`` applies)
+    max_nodes: int | None = None
     max_insertions: int = 4
     roots: str = "auto"
 
@@ -122,7 +127,7 @@ class SemanticReport:
     @property
     def undecided(self) -> int:
         """Checks that ran out of their share of the budget: not a pass, not a finding to
-        repair (a time limit proves nothing about the domain)."""
+        repair (a time or node limit proves nothing about the domain)."""
         return sum(o.verdict == "undecided" for o in self.outcomes)
 
 
@@ -183,11 +188,18 @@ def _unused_hint(domain: Domain, names: Sequence[str] = ()) -> str:
     return f"no method of any task uses {listed}"
 
 
+def _within(ctx: SemanticContext, limit: float | None) -> str:
+    """What a check was bounded by, for its message: ``within 2000 nodes`` / ``within 3.5 s``."""
+    return f"within {ctx.max_nodes} nodes" if limit is None else f"within {limit:.1f} s"
+
+
 def _check_trace(domain: Domain, trace: DemoTrace, ctx: SemanticContext,
-                 limit: float) -> tuple[CheckOutcome, list[Diagnostic]]:
+                 limit: float | None) -> tuple[CheckOutcome, list[Diagnostic]]:
     t0 = time.perf_counter()
     where = f"demo {trace.name}"
-    res = hddl.explain(domain, trace.problem, list(trace.actions), roots=ctx.roots, timeout=limit)
+    nodes = {} if ctx.max_nodes is None else {"max_nodes": ctx.max_nodes}
+    res = hddl.explain(domain, trace.problem, list(trace.actions), roots=ctx.roots, timeout=limit,
+                       **nodes)
     n = len(trace.actions)
     took = time.perf_counter() - t0
     if res.status is hddl.ExplainStatus.EXPLAINED:
@@ -196,8 +208,11 @@ def _check_trace(domain: Domain, trace: DemoTrace, ctx: SemanticContext,
     if res.status is not hddl.ExplainStatus.NOT_EXPLAINED:
         timeout = res.status is hddl.ExplainStatus.TIMEOUT
         verdict = "undecided" if timeout else "not checked"
+        line = f"trace {trace.name}: {verdict}"
+        if timeout:
+            line += f" (no explanation {_within(ctx, limit)})"
         return (CheckOutcome("trace", trace.name, "undecided" if timeout else "skipped",
-                             f"trace {trace.name}: {verdict}", time_s=took),
+                             line, time_s=took),
                 [make("H975", f"demo `{trace.name}`: the trace was {verdict}: {res.message}", context=where)])
     msg = f"demo `{trace.name}`: the hierarchy explains only the first {res.prefix} of {n} demonstrated actions"
     first_name = ""
@@ -221,7 +236,7 @@ def _check_trace(domain: Domain, trace: DemoTrace, ctx: SemanticContext,
 
 
 def _check_problem(domain: Domain, name: str, problem: Problem, ctx: SemanticContext,
-                   limit: float) -> tuple[CheckOutcome, list[Diagnostic]]:
+                   limit: float | None) -> tuple[CheckOutcome, list[Diagnostic]]:
     t0 = time.perf_counter()
     where = f"problem {name}"
     try:
@@ -234,7 +249,7 @@ def _check_problem(domain: Domain, name: str, problem: Problem, ctx: SemanticCon
                 [make("H971", f"demo problem `{name}`: no goal problem can be built: {why}",
                       hint="the domain must keep the PDDL domain's predicates and have root tasks "
                       "that can reach the goal", context=where)])
-    res = hddl.plan(g.domain, g.problem, timeout=limit)
+    res = hddl.plan(g.domain, g.problem, timeout=limit, max_nodes=ctx.max_nodes)
     if res.status is hddl.PlanStatus.SOLVED and res.plan is not None:
         ver = hddl.verify(g.domain, g.problem, res.plan)
         if ver.ok:
@@ -245,10 +260,11 @@ def _check_problem(domain: Domain, name: str, problem: Problem, ctx: SemanticCon
                 [make("H975", f"demo problem `{name}`: the planner's plan was rejected by the "
                       f"verifier ({ver.errors[0].message if ver.errors else '?'}); not counted",
                       context=where)])
-    if res.status is hddl.PlanStatus.TIMEOUT:
-        return (CheckOutcome("problem", name, "undecided", f"{where}: no plan within {limit:.1f} s",
+    if res.status in (hddl.PlanStatus.TIMEOUT, hddl.PlanStatus.NODE_LIMIT):
+        within = _within(ctx, limit)
+        return (CheckOutcome("problem", name, "undecided", f"{where}: no plan {within}",
                              time_s=time.perf_counter() - t0),
-                [make("H972", f"demo problem `{name}`: no plan found within {limit:.1f} s",
+                [make("H972", f"demo problem `{name}`: no plan found {within}",
                       hint="the decomposition may be too deep or recursive without a base case; "
                       "make the methods' preconditions select the right method", context=where)])
     if res.status is not hddl.PlanStatus.UNSOLVABLE:
@@ -256,8 +272,9 @@ def _check_problem(domain: Domain, name: str, problem: Problem, ctx: SemanticCon
                              time_s=time.perf_counter() - t0),
                 [make("H975", f"demo problem `{name}`: not checked: planner {res.status.value}: "
                       f"{res.message}", context=where)])
-    remaining = max(0.5, limit - (time.perf_counter() - t0))
-    distance, inserted, note = _insertion(g.domain, g.problem, ctx.max_insertions, remaining)
+    remaining = None if limit is None else max(0.5, limit - (time.perf_counter() - t0))
+    distance, inserted, note = _insertion(g.domain, g.problem, ctx.max_insertions, remaining,
+                                          max_nodes=ctx.max_nodes)
     hint_unused = _unused_hint(domain, [s.split(" ")[0].strip("(") for _, s in inserted])
     if distance is not None and inserted:
         steps = "; ".join(f"`{s}` after step {pos}" if pos else f"`{s}` at the start"
@@ -282,15 +299,19 @@ def _check_problem(domain: Domain, name: str, problem: Problem, ctx: SemanticCon
                          time_s=time.perf_counter() - t0), [diag])
 
 
-def _insertion(domain: Domain, problem: Problem, k: int, timeout: float) -> tuple[int | None, list[tuple[int, str]], str]:
-    """(distance, [(after step, action text)], note) by task insertion, when the toolkit has it."""
+def _insertion(domain: Domain, problem: Problem, k: int, timeout: float | None, *,
+               max_nodes: int | None = None) -> tuple[int | None, list[tuple[int, str]], str]:
+    """(distance, [(after step, action text)], note) by task insertion, when the toolkit has it;
+    bounded by ``timeout`` seconds or, with ``timeout=None``, by ``max_nodes`` expansions."""
     if k <= 0:
         return None, [], ""
-    res = hddl.plan(domain, problem, timeout=timeout, insertion=True, max_insertions=k)
+    res = hddl.plan(domain, problem, timeout=timeout, insertion=True, max_insertions=k,
+                    max_nodes=max_nodes)
     if res.status is not hddl.PlanStatus.SOLVED or res.plan is None:
         if res.status is hddl.PlanStatus.UNSOLVABLE:
             return None, [], f"not even with {k} inserted action(s)"
-        return None, [], f"task insertion: {res.status.value} within {timeout:.1f} s"
+        within = f"{max_nodes} nodes" if timeout is None else f"{timeout:.1f} s"
+        return None, [], f"task insertion: {res.status.value} within {within}"
     inserted = inserted_steps(res)
     return len(inserted), inserted, ""
 
@@ -311,8 +332,10 @@ def check(domain: Domain, ctx: SemanticContext) -> SemanticReport:
     deadline = t0 + ctx.budget
     todo = len(ctx.traces) + len(ctx.problems)
 
-    def share() -> float:
+    def share() -> float | None:
         nonlocal todo
+        if ctx.max_nodes is not None:
+            return None  # a node budget per check, no deadline: the same verdict under any load
         limit = max(MIN_CHECK_SECONDS, (deadline - time.perf_counter()) / max(1, todo))
         todo -= 1
         return limit
