@@ -197,9 +197,11 @@ def _check_trace(domain: Domain, trace: DemoTrace, ctx: SemanticContext,
                  limit: float | None) -> tuple[CheckOutcome, list[Diagnostic]]:
     t0 = time.perf_counter()
     where = f"demo {trace.name}"
-    nodes = {} if ctx.max_nodes is None else {"max_nodes": ctx.max_nodes}
-    res = hddl.explain(domain, trace.problem, list(trace.actions), roots=ctx.roots, timeout=limit,
-                       **nodes)
+    if ctx.max_nodes is None:  # explain's own node bound, under the time share
+        res = hddl.explain(domain, trace.problem, list(trace.actions), roots=ctx.roots, timeout=limit)
+    else:
+        res = hddl.explain(domain, trace.problem, list(trace.actions), roots=ctx.roots,
+                           timeout=limit, max_nodes=ctx.max_nodes)
     n = len(trace.actions)
     took = time.perf_counter() - t0
     if res.status is hddl.ExplainStatus.EXPLAINED:
