@@ -97,10 +97,14 @@ def test_the_old_replay_only_spelling_is_read_as_replay(tmp_path: Path) -> None:
 
 def test_learn_options_reach_learn(tmp_path: Path) -> None:
     text = _docs_example().replace(
-        "max_repairs = 5", "max_repairs = 2\ntimeout = 30\nrun_timeout = 300\nmax_reply_bytes = 2000000")
+        "max_repairs = 5", "max_repairs = 2\ntimeout = 30\nrun_timeout = 300\nmax_reply_bytes = 2000000\n"
+        "semantic_max_nodes = 100000")
     cfg = load_config(_local_example(text, tmp_path))
     assert cfg.learn.kwargs() == {"max_repairs": 2, "timeout": 30.0, "run_timeout": 300.0,
-                                  "max_reply_bytes": 2_000_000}
+                                  "max_reply_bytes": 2_000_000, "semantic_max_nodes": 100_000}
+    bad = _docs_example().replace("max_repairs = 5", "semantic_max_nodes = 0")
+    with pytest.raises(ConfigError, match=r"semantic_max_nodes"):
+        load_config(_local_example(bad, tmp_path))
     bad = _docs_example().replace("max_repairs = 5", 'backends = ["native", "pandda"]')
     with pytest.raises(ConfigError, match=r"unknown validation backend"):
         load_config(_local_example(bad, tmp_path))

@@ -183,6 +183,10 @@ def test_node_budget() -> None:
     assert r.status is hddl.ExplainStatus.TIMEOUT and "node budget of 2" in r.message
     assert [d.code for d in r.diagnostics] == ["H933"]
     assert hddl.explain(PO, PO_P, trace, max_nodes=10_000).explained
+    # no deadline: the node budget alone decides (the same verdict under any load)
+    r = hddl.explain(PO, PO_P, trace, max_nodes=2, timeout=None)
+    assert r.status is hddl.ExplainStatus.TIMEOUT and "node budget of 2" in r.message
+    assert hddl.explain(PO, PO_P, trace, max_nodes=10_000, timeout=None).explained
 
 
 # ---------------------------------------------------------------------------- CLI
