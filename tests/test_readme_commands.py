@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from budgets import BUDGET
 from fake_llm_server import FakeLLMServer, text
 
 from vision2htn.cli import main
@@ -73,8 +74,9 @@ def test_the_readme_model_command_as_written(server: FakeLLMServer, tmp_path: Pa
     assert argv[:2] == ["vision2htn", "learn"] and "--demos" in argv
     server.push(text(GOOD))
     work = _workdir(tmp_path)
-    proc = subprocess.run([*argv, "--base-url", server.base_url()], cwd=work, env=env,
-                          capture_output=True, text=True, timeout=600, check=False)
+    # beside the test server, a node budget: the semantic verdict must not depend on the load
+    proc = subprocess.run([*argv, "--base-url", server.base_url(), "--semantic-max-nodes", str(BUDGET)],
+                          cwd=work, env=env, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr
     assert "7 demonstrations, 40 frames" in proc.stderr
     (req,) = server.requests
