@@ -233,7 +233,7 @@ def startup_rows(args: argparse.Namespace, env: dict[str, str], cwd: Path) -> li
         measure("vision2htn --help", [*script("vision2htn"), "--help"], env=env, **common),
         measure("lark_parser()", [py, "-c", PARSER_TIMER], env=env, inner=True, **common),
     ]
-    check = corpus() / CHECK_DOMAIN
+    check = corpus().resolve() / CHECK_DOMAIN
     if check.is_file():
         # exit 1 is "findings" (this domain has warnings only, but a stricter validator may say more)
         rows.append(measure(f"hddl check {CHECK_DOMAIN} ({check.stat().st_size / 1000:.1f} KB)",
@@ -325,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error("--repeat must be at least 1")
-    root = corpus()
+    root = corpus().resolve()  # the children run in an empty directory: a relative HDDL_CORPORA must not depend on it
     if not root.is_dir():
         print(f"startup: no IPC 2020 corpus at {root} (set HDDL_CORPORA)", file=sys.stderr)
         return 2
