@@ -192,11 +192,16 @@ class DaskExecutor(Executor):
                     u = futures.pop(fut)
                     assigned.pop(fut.key, None)
                     seconds = now - since.pop(fut.key, now)
-                    if fut.status == "finished":
-                        on_outcome(u, Outcome(OutcomeKind.DONE, value=fut.result(),
-                                              seconds=seconds))
+                    status = fut.status
+                    value = fut.result() if status == "finished" else None
+                    exc = fut.exception() if status == "error" else None
+                    # forget the key at once: while the client holds it, the scheduler
+                    # recomputes a reported unit whose result sat on a worker that died
+                    # later, and that rerun takes a worker slot from the units still due
+                    fut.release()
+                    if status == "finished":
+                        on_outcome(u, Outcome(OutcomeKind.DONE, value=value, seconds=seconds))
                         continue
-                    exc = fut.exception() if fut.status == "error" else None
                     if isinstance(exc, KilledWorker):
                         on_outcome(u, Outcome(OutcomeKind.LOST, message=(
                             "the worker process died while running it, also on the rerun "
@@ -204,7 +209,7 @@ class DaskExecutor(Executor):
                     else:
                         on_outcome(u, Outcome(OutcomeKind.FAILED, message=(
                             f"{type(exc).__name__}: {exc}" if exc is not None
-                            else f"the task ended as {fut.status}")))
+                            else f"the task ended as {status}")))
                 overdue = [f for f in futures if now - since[f.key] > futures[f].limit]
                 for fut in overdue:
                     u = futures.pop(fut)
