@@ -40,15 +40,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import re
 import statistics
 import sys
 import time
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
+
+from _machine import machine
 
 TRACKS = ("total-order", "partial-order")
 #: seconds a unit may run past the planner's own timeout (parsing, verification, PANDA)
@@ -337,17 +337,6 @@ def table(rows: list[dict[str, Any]]) -> str:
     if rows:
         lines.append(line("both", "all", rows, bold=True))
     return "\n".join(lines)
-
-
-def machine() -> dict[str, Any]:
-    info: dict[str, Any] = {"date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-                            "machine": f"{platform.system()} {platform.machine()}, "
-                                       f"{os.cpu_count()} CPU(s), Python {platform.python_version()}"}
-    try:
-        info["load"] = [round(x, 2) for x in os.getloadavg()]
-    except OSError:
-        info["load"] = None
-    return info
 
 
 def _problem_row(item: Problem) -> dict[str, Any]:

@@ -41,7 +41,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 import statistics
 import subprocess
@@ -50,12 +49,12 @@ import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _machine import machine
 from plan_ipc import corpus, problems
 
 NOT_AVAILABLE = "not available"
@@ -192,17 +191,6 @@ def panda_chain(domain: Path, problem: Path, repeat: int, timeout: float) -> dic
         if i:
             times.append(r.stats.time_total)
     return {"status": status, "times": times, "median": statistics.median(times) if times else None}
-
-
-def machine() -> dict[str, Any]:
-    info: dict[str, Any] = {"date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-                            "machine": f"{platform.system()} {platform.machine()}, "
-                                       f"{os.cpu_count()} CPU(s), Python {platform.python_version()}"}
-    try:
-        info["load"] = [round(x, 2) for x in os.getloadavg()]
-    except OSError:
-        info["load"] = None
-    return info
 
 
 def _s(t: float | None) -> str:

@@ -9,6 +9,7 @@ import pytest
 from budgets import BUDGET
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pairs_domain import pairs
 
 import hddl
 from hddl.planner import PlanStatus, plan
@@ -20,22 +21,6 @@ from hddl.planner.tabled import Tables, tabled_search
 
 FIX = Path(__file__).parent / "fixtures" / "planner"
 BLOCKS = ("a", "b", "c", "d")
-
-
-def pairs_problem(towers: list[list[str]], goal: str) -> tuple[hddl.Domain, hddl.Problem]:
-    """The pairs domain wrapped for a PDDL problem whose initial towers are ``towers``
-    (bottom first)."""
-    facts: list[str] = []
-    for tower in towers:
-        facts.append(f"(on-table {tower[0]})")
-        facts += [f"(on {up} {down})" for down, up in itertools.pairwise(tower)]
-        facts.append(f"(clear {tower[-1]})")
-    pddl = (
-        f"(define (problem q) (:domain pairs) (:objects {' '.join(BLOCKS)} - block)"
-        f" (:init {' '.join(facts)}) (:goal (and {goal})))"
-    )
-    domain = hddl.parse_domain(FIX / "pairs-domain.hddl")
-    return hddl.goal_domain_and_problem(domain, pddl, roots="marked")
 
 
 def model_of(d: hddl.Domain, p: hddl.Problem):  # type: ignore[no-untyped-def]
@@ -74,7 +59,7 @@ goal_atom = st.one_of(
 @settings(max_examples=40, deadline=None)
 @given(towers=towers_st, goal=st.lists(goal_atom, min_size=1, max_size=4, unique=True))
 def test_tabled_and_orbit_agree_with_progression(towers: list[list[str]], goal: list[str]) -> None:
-    d, p = pairs_problem(towers, " ".join(goal))
+    d, p = pairs(list(BLOCKS), towers, " ".join(goal))
     reference = plan(d, p, timeout=None, max_nodes=BUDGET, search="dfs")
     assert reference.status in (PlanStatus.SOLVED, PlanStatus.UNSOLVABLE)
     tabled = plan(d, p, timeout=None, max_nodes=BUDGET, search="tabled")
@@ -92,7 +77,7 @@ def test_tabled_and_orbit_agree_with_progression(towers: list[list[str]], goal: 
 
 
 def test_orbit_search_proves_tall_towers_unreachable() -> None:
-    d, p = pairs_problem([["a"], ["b"], ["c"], ["d"]], "(on a b) (on b c)")
+    d, p = pairs(list(BLOCKS), [["a"], ["b"], ["c"], ["d"]], "(on a b) (on b c)")
     model = model_of(d, p)
     r = _run(tabled_search(model, Limits(max_nodes=BUDGET), min_actions(model), Symmetry(model)))
     assert r.outcome == Outcome.UNSOLVABLE
@@ -101,7 +86,7 @@ def test_orbit_search_proves_tall_towers_unreachable() -> None:
 
 def test_orbit_search_gives_up_when_a_renamed_goal_is_reachable() -> None:
     # a new three-block tower is out of reach, but its renaming c/b/a stands from the start
-    d, p = pairs_problem([["a", "b", "c"], ["d"]], "(on a b) (on b c)")
+    d, p = pairs(list(BLOCKS), [["a", "b", "c"], ["d"]], "(on a b) (on b c)")
     model = model_of(d, p)
     r = _run(tabled_search(model, Limits(max_nodes=BUDGET), min_actions(model), Symmetry(model)))
     assert r.outcome == Outcome.BOUNDED
@@ -110,7 +95,7 @@ def test_orbit_search_gives_up_when_a_renamed_goal_is_reachable() -> None:
 
 
 def test_codes_identify_renamings_only() -> None:
-    d, p = pairs_problem([["a", "b"], ["c"], ["d"]], "(on a b)")
+    d, p = pairs(list(BLOCKS), [["a", "b"], ["c"], ["d"]], "(on a b)")
     model = model_of(d, p)
     sym = Symmetry(model)
     bit = {name: i for i, name in enumerate(model.facts)}
@@ -250,7 +235,7 @@ def _state_facts(towers: list[list[str]]) -> frozenset[str]:
 def test_codes_are_equal_exactly_for_renamings(one: list[list[str]], two: list[list[str]]) -> None:
     """Soundness (equal codes only for renamings) checked against all 24 renamings; on these
     forests colour refinement is also complete, so every renaming gets the same code."""
-    d, p = pairs_problem([["a"], ["b"], ["c"], ["d"]], "(on a b)")
+    d, p = pairs(list(BLOCKS), [["a"], ["b"], ["c"], ["d"]], "(on a b)")
     model = model_of(d, p)
     sym = Symmetry(model)
     bit = {name: i for i, name in enumerate(model.facts)}

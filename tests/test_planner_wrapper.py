@@ -4,7 +4,6 @@ within node budgets (issue 18)."""
 
 from __future__ import annotations
 
-import itertools
 import sys
 import time
 from pathlib import Path
@@ -14,6 +13,7 @@ import pytest
 from budgets import BUDGET
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pairs_domain import pairs
 
 import hddl
 from hddl.planner import PlanStatus, plan
@@ -23,24 +23,7 @@ from hddl.planner.search import Limits, Outcome, _orbit, _run, _symmetry
 from hddl.planner.symmetry import Symmetry
 from hddl.planner.tabled import _adds, _by_relevance, tabled_search
 
-FIX = Path(__file__).parent / "fixtures" / "planner"
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
-
-
-def pairs(blocks: list[str], towers: list[list[str]], goal: str) -> tuple[hddl.Domain, hddl.Problem]:
-    """The pairs domain (root tasks stack two high at most) wrapped for a PDDL problem over
-    ``blocks`` whose initial towers are ``towers`` (bottom first)."""
-    facts: list[str] = []
-    for tower in towers:
-        facts.append(f"(on-table {tower[0]})")
-        facts += [f"(on {up} {down})" for down, up in itertools.pairwise(tower)]
-        facts.append(f"(clear {tower[-1]})")
-    pddl = (
-        f"(define (problem q) (:domain pairs) (:objects {' '.join(blocks)} - block)"
-        f" (:init {' '.join(facts)}) (:goal (and {goal})))"
-    )
-    domain = hddl.parse_domain(FIX / "pairs-domain.hddl")
-    return hddl.goal_domain_and_problem(domain, pddl, roots="marked")
 
 
 def model_of(d: hddl.Domain, p: hddl.Problem):  # type: ignore[no-untyped-def]
