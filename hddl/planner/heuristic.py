@@ -13,9 +13,27 @@ from collections.abc import Sequence
 
 from .grounding import GroundModel
 
-__all__ = ["min_actions"]
+__all__ = ["closed_over_methods", "min_actions"]
 
 INF = float("inf")
+
+
+def closed_over_methods(model: GroundModel, per_action: list[int]) -> list[int]:
+    """Per task id, a bitset: ``per_action[i]`` for action ``i``, and for a compound task the
+    union over every action reachable from it in the decomposition graph (a fixpoint over the
+    methods)."""
+    out = list(per_action) + [0] * len(model.tasks)
+    changed = True
+    while changed:
+        changed = False
+        for m in model.methods:
+            r = out[m.task]
+            for st in m.subtasks:
+                r |= out[st]
+            if r != out[m.task]:
+                out[m.task] = r
+                changed = True
+    return out
 
 
 def min_actions(model: GroundModel) -> list[float]:
@@ -71,18 +89,7 @@ class StateAware:
         na = len(model.actions)
         self.na = na
         # actions reachable in the decomposition graph from each task, as bitsets over actions
-        reach: list[int] = [1 << i for i in range(na)] + [0] * len(model.tasks)
-        changed = True
-        while changed:
-            changed = False
-            for m in model.methods:
-                r = reach[m.task]
-                for st in m.subtasks:
-                    r |= reach[st]
-                if r != reach[m.task]:
-                    reach[m.task] = r
-                    changed = True
-        self.reach = reach
+        self.reach = closed_over_methods(model, [1 << i for i in range(na)])
         self.pre = [a.pre_pos for a in model.actions]
         self.add = []
         for a in model.actions:

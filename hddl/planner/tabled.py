@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from .grounding import GroundModel
+from .heuristic import closed_over_methods
 from .symmetry import Symmetry
 
 if TYPE_CHECKING:
@@ -239,18 +240,7 @@ def _adds(model: GroundModel) -> list[int]:
         for c in a.cond:
             add |= c[3]
         out.append(add)
-    out.extend(0 for _ in model.tasks)
-    changed = True
-    while changed:
-        changed = False
-        for m in model.methods:
-            r = out[m.task]
-            for st in m.subtasks:
-                r |= out[st]
-            if r != out[m.task]:
-                out[m.task] = r
-                changed = True
-    return out
+    return closed_over_methods(model, out)
 
 
 def _by_relevance(
