@@ -9,11 +9,21 @@ The guarantees of :mod:`vision2htn.executors` hold here too:
 
 - *hard limit*: the client watches which units the scheduler reports as processing; a unit
   still running past its limit is cancelled and its worker restarted (the nanny starts a fresh
-  process), so a stuck planner does not hold a worker;
+  process), so a stuck planner does not hold a worker.  The clock runs only while the unit runs:
+  a unit whose worker died waits for another one with its clock held at zero;
 - *a lost worker*: the scheduler reruns a unit whose worker died; a cluster this executor
   starts allows one such rerun (``distributed.scheduler.allowed-failures = 1``), after which
   the unit is reported LOST with the scheduler's reason.  On a cluster of your own, its
   scheduler's setting decides (Dask's default allows three reruns);
+- *a cluster without workers*: the ``LocalCluster`` closes for good the nanny of a worker that
+  is away when its lost-worker timeout (``distributed.deploy.lost-worker-timeout``, 15 s) after
+  an earlier loss of that worker expires — also while the nanny is restarting it, which is
+  common when workers are killed (an overdue unit, a crash) on a loaded machine.  The executor
+  starts such workers again (``cluster.scale``).  When the cluster has had no live worker for
+  ``no_worker_timeout`` seconds (120 s by default for a ``LocalCluster``), the ``LocalCluster``
+  is started anew once per run and the units it held are given out again; if that fails too,
+  the units not yet reported are reported LOST with the reason.  On a cluster of your own the
+  executor waits for workers (it logs a warning) unless ``no_worker_timeout`` is given;
 - results come back to the calling thread; nothing runs twice once reported;
 - a unit is given to a worker only when one of its threads is idle (the client dispatches;
   the cluster holds no queue of ours), so it runs at once and its clock is its running time,
@@ -21,8 +31,11 @@ The guarantees of :mod:`vision2htn.executors` hold here too:
   the workers of a cluster of your own one thread each (``dask worker SCHEDULER --nthreads 1``):
   a restart for an overdue unit takes the other units of that worker along (they are rerun).
 
-Progress shows in the cluster's dashboard (task prefix ``vision2htn-unit``); :meth:`describe`
-names its address.
+Every call to the cluster that can block is bounded (a worker restart by
+:data:`RESTART_TIMEOUT`, closing a cluster by :data:`CLOSE_TIMEOUT`).  Progress shows in the
+cluster's dashboard (task prefix ``vision2htn-unit``); :meth:`describe` names its address.
+Dask's own log messages are silenced below ``log_level`` (``logging.ERROR``); pass
+``log_level=logging.INFO`` to see the scheduler's and the nannies' messages.
 """
 
 from __future__ import annotations
@@ -33,15 +46,28 @@ import os
 import time
 import uuid
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Literal
 
 from . import Executor, ExecutorError, OnOutcome, Outcome, OutcomeKind, Unit
 
 __all__ = ["DaskExecutor"]
 
+log = logging.getLogger(__name__)
+
 #: seconds between two looks at what the scheduler is processing (for the hard limit)
 POLL = 0.5
-
+#: seconds a LocalCluster may have no live worker before it is started anew (then: LOST)
+NO_WORKER_TIMEOUT = 120.0
+#: seconds to wait for the restart of an overdue unit's worker (it goes on in the background)
+RESTART_TIMEOUT = 20.0
+#: seconds to wait for a cluster or client to close
+CLOSE_TIMEOUT = 20.0
+#: seconds to wait for the workers of a new LocalCluster
+START_TIMEOUT = 120.0
+#: seconds between two attempts to start the closed workers of a LocalCluster again
+REOPEN_EVERY = 5.0
+#: seconds without a live worker before a warning is logged
+WARN_AFTER = 10.0
 
 def _check_address(address: str) -> str:
     from urllib.parse import urlsplit
@@ -65,20 +91,34 @@ def _check_address(address: str) -> str:
 
 class DaskExecutor(Executor):
     """Units as tasks on a Dask cluster (``workers`` processes of a ``LocalCluster`` when no
-    ``scheduler`` address or ``client`` is given)."""
+    ``scheduler`` address or ``client`` is given).
+
+    ``no_worker_timeout``: seconds the cluster may have no live worker while units wait (then
+    a ``LocalCluster`` is started anew, once per run, and units it cannot run are reported
+    LOST); ``"auto"`` is :data:`NO_WORKER_TIMEOUT` for a ``LocalCluster`` and no bound (wait,
+    with a warning) for a cluster of your own.  ``log_level``: Dask's messages below it are
+    silenced (``LocalCluster`` only)."""
 
     name = "dask"
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None,
-                 client: Any = None) -> None:
+                 client: Any = None, *,
+                 no_worker_timeout: float | Literal["auto"] | None = "auto",
+                 log_level: int = logging.ERROR) -> None:
         try:
-            import dask
+            import dask  # noqa: F401 - both parts of the extra are needed
             import distributed
         except ImportError as exc:
             raise ExecutorError(f"the dask executor needs {exc.name}: install it with "
                                 'python -m pip install "vision2htn[dask]"') from None
         self._cluster: Any = None
         self._own_client = False
+        #: workers the LocalCluster should have (None: a cluster of your own)
+        self._wanted: int | None = None
+        self._log_level = log_level
+        self._last_reopen = -REOPEN_EVERY
+        #: address -> since when it is being restarted (no unit is given to it meanwhile)
+        self._restarting: dict[str, float] = {}
         if client is not None:
             self.client = client
         elif scheduler is not None:
@@ -93,24 +133,60 @@ class DaskExecutor(Executor):
             n = workers or os.cpu_count() or 1
             if n < 1:
                 raise ExecutorError(f"workers must be at least 1 (got {n})")
-            with dask.config.set({
-                # one rerun of a unit whose worker died, as the local executor does
-                "distributed.scheduler.allowed-failures": 1,
-                # a worker holds only the unit it runs, so "processing" means "running"
-                "distributed.scheduler.worker-saturation": 1.0,
-            }):
-                self._cluster = distributed.LocalCluster(
-                    n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
-                self.client = distributed.Client(self._cluster)
-                self.client.wait_for_workers(n, timeout=120)
+            self._wanted = n
+            try:
+                self._start_cluster()
+            except Exception as exc:
+                raise ExecutorError(f"could not start a Dask LocalCluster of {n} worker(s): "
+                                    f"{type(exc).__name__}: {exc}") from None
             self._own_client = True
+        if no_worker_timeout == "auto":
+            no_worker_timeout = NO_WORKER_TIMEOUT if self._wanted is not None else None
+        self.no_worker_timeout: float | None = no_worker_timeout
+
+    def _start_cluster(self) -> None:
+        """A LocalCluster of ``self._wanted`` one-thread workers and a client of it."""
+        import dask
+        import distributed
+
+        assert self._wanted is not None
+        with dask.config.set({
+            # one rerun of a unit whose worker died, as the local executor does
+            "distributed.scheduler.allowed-failures": 1,
+            # a worker holds only the unit it runs, so "processing" means "running"
+            "distributed.scheduler.worker-saturation": 1.0,
+        }):
+            cluster = distributed.LocalCluster(
+                n_workers=self._wanted, threads_per_worker=1, processes=True,
+                host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                silence_logs=self._log_level)
+            try:
+                client = distributed.Client(cluster)
+                client.wait_for_workers(self._wanted, timeout=START_TIMEOUT)
+            except BaseException:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=CLOSE_TIMEOUT)
+                raise
+        self._cluster, self.client = cluster, client
+        self._restarting.clear()
+
+    def _restart_cluster(self) -> str | None:
+        """Close the LocalCluster and start a new one; the reason when that failed."""
+        old_client, old_cluster = self.client, self._cluster
+        self._cluster = None
+        with contextlib.suppress(Exception):
+            old_client.close(timeout=CLOSE_TIMEOUT)
+        if old_cluster is not None:
+            with contextlib.suppress(Exception):
+                old_cluster.close(timeout=CLOSE_TIMEOUT)
+        try:
+            self._start_cluster()
+        except Exception as exc:
+            return f"{type(exc).__name__}: {exc}"
+        return None
 
     def describe(self) -> str:
-        try:
-            n = len(self.client.scheduler_info(n_workers=-1).get("workers", {}))
-        except Exception:
-            n = 0
+        n = len(self._live_workers())
         where = "LocalCluster" if self._cluster is not None else "cluster"
         link = getattr(self.client, "dashboard_link", None)
         return (f"dask: {where} of {n} worker(s) at {self.client.scheduler.address}"
@@ -118,26 +194,38 @@ class DaskExecutor(Executor):
 
     def close(self) -> None:
         if self._own_client:
-            self.client.close()
+            with contextlib.suppress(Exception):
+                self.client.close(timeout=CLOSE_TIMEOUT)
         if self._cluster is not None:
-            self._cluster.close()
+            self._cluster.close(timeout=CLOSE_TIMEOUT)
             self._cluster = None
 
-    def _running(self) -> dict[str, str]:
-        """key -> worker address of the units the scheduler reports as processing."""
-        try:
-            processing = self.client.processing()
-        except Exception:
-            return {}
-        return {str(k): w for w, keys in processing.items() for k in keys}
-
-    def _free_slots(self, running: dict[str, str], assigned: dict[str, str]) -> list[str]:
-        """One entry per idle thread of the cluster (a worker's address, as often as it has
-        idle threads), counting what it processes and what was just given to it."""
+    def _live_workers(self) -> dict[str, int]:
+        """address -> threads of the workers the scheduler knows now (none when it cannot be
+        asked)."""
         try:
             workers = self.client.scheduler_info(n_workers=-1).get("workers", {})
         except Exception:
-            return []
+            return {}
+        return {str(a): int(w.get("nthreads", 1)) for a, w in workers.items()}
+
+    def _running(self) -> dict[str, str] | None:
+        """key -> worker address of the units the scheduler reports as processing (None when
+        it cannot be asked)."""
+        try:
+            processing = self.client.processing()
+        except Exception:
+            return None
+        return {str(k): w for w, keys in processing.items() for k in keys}
+
+    def _free_slots(self, live: dict[str, int], running: dict[str, str],
+                    assigned: dict[str, str], now: float) -> list[str]:
+        """One entry per idle thread of the cluster (a worker's address, as often as it has
+        idle threads), counting what it processes and what was just given to it; a worker
+        being restarted has none."""
+        for addr, t in list(self._restarting.items()):
+            if addr not in live or now - t > 3 * RESTART_TIMEOUT:
+                del self._restarting[addr]
         busy: dict[str, int] = {}
         for w in running.values():
             busy[w] = busy.get(w, 0) + 1
@@ -145,9 +233,40 @@ class DaskExecutor(Executor):
             if key not in running:
                 busy[w] = busy.get(w, 0) + 1
         slots: list[str] = []
-        for addr in sorted(workers):
-            slots += [addr] * max(0, int(workers[addr].get("nthreads", 1)) - busy.get(addr, 0))
+        for addr in sorted(live):
+            if addr not in self._restarting:
+                slots += [addr] * max(0, live[addr] - busy.get(addr, 0))
         return slots
+
+    def _reopen_closed_workers(self, now: float) -> None:
+        """Start again the workers the LocalCluster has closed (see the module docstring)."""
+        cluster, wanted = self._cluster, self._wanted
+        if cluster is None or wanted is None or now - self._last_reopen < REOPEN_EVERY:
+            return
+        try:
+            have = len(cluster.workers)
+        except Exception:
+            return
+        if have >= wanted:
+            return
+        self._last_reopen = now
+        log.warning("the Dask LocalCluster runs %d of its %d worker(s): Dask closed the nanny "
+                    "of a worker that was away when its lost-worker timeout expired (while the "
+                    "nanny restarted it after a crash or a kill); starting them again",
+                    have, wanted)
+        with contextlib.suppress(Exception):
+            cluster.scale(wanted)
+
+    def _restart_worker(self, worker: str, now: float) -> None:
+        """Restart a worker (its planner thread cannot be stopped), for at most
+        :data:`RESTART_TIMEOUT` seconds; it is given no unit until it is gone."""
+        self._restarting[worker] = now
+        try:
+            self.client.restart_workers([worker], timeout=RESTART_TIMEOUT)
+        except Exception as exc:
+            log.warning("could not restart Dask worker %s after an overdue unit within %.0f s "
+                        "(%s: %s); it gets no unit until it is gone", worker, RESTART_TIMEOUT,
+                        type(exc).__name__, exc)
 
     def run(self, fn: Callable[[Any], Any], units: Sequence[Unit[Any]],
             on_outcome: OnOutcome) -> None:
@@ -159,17 +278,73 @@ class DaskExecutor(Executor):
         token = uuid.uuid4().hex[:12]
         pending = list(units)
         futures: dict[Any, Unit[Any]] = {}
-        #: key -> the worker it was given to / where it was last seen, and since when
+        #: key -> the worker it was given to / where it was last seen ("": none), and since
+        #: when (its running time)
         assigned: dict[str, str] = {}
         since: dict[str, float] = {}
+        #: since when the cluster has had no live worker
+        idle_since: float | None = None
+        warned = recreated = False
+
+        def lose_all(reason: str) -> None:
+            left = sorted([*futures.values(), *pending], key=lambda u: u.index)
+            with contextlib.suppress(Exception):
+                self.client.cancel(list(futures), force=True)
+            futures.clear()
+            pending.clear()
+            for u in left:
+                on_outcome(u, Outcome(OutcomeKind.LOST, message=reason))
+
         try:
+            if self._wanted is not None and self._cluster is None:
+                # the last run could not start a new LocalCluster: try once more
+                problem = self._restart_cluster()
+                if problem is not None:
+                    lose_all(f"the Dask LocalCluster could not be started ({problem})")
+                    return
             while pending or futures:
                 now = time.monotonic()
-                running = self._running()
+                self._reopen_closed_workers(now)
+                live = self._live_workers()
+                if live:
+                    if warned:
+                        log.warning("the Dask cluster has %d live worker(s) again", len(live))
+                    idle_since, warned = None, False
+                else:
+                    idle_since = now if idle_since is None else idle_since
+                    waited = now - idle_since
+                    if waited > WARN_AFTER and not warned:
+                        warned = True
+                        log.warning("the Dask cluster at %s has had no live worker for %.0f s; "
+                                    "%d unit(s) wait", self.client.scheduler.address, waited,
+                                    len(pending) + len(futures))
+                    if self.no_worker_timeout is not None and waited > self.no_worker_timeout:
+                        reason = f"the Dask cluster had no live worker for {waited:.0f} s"
+                        if self._wanted is None:
+                            lose_all(f"{reason} (at {self.client.scheduler.address}; start "
+                                     "workers, or raise no_worker_timeout)")
+                            break
+                        if recreated:
+                            lose_all(f"{reason}, also after it was started anew")
+                            break
+                        recreated = True
+                        log.warning("%s: starting a new LocalCluster", reason)
+                        # the units it held go with it: give them out again, first
+                        pending[:0] = sorted(futures.values(), key=lambda u: u.index)
+                        futures.clear()
+                        assigned.clear()
+                        since.clear()
+                        problem = self._restart_cluster()
+                        if problem is not None:
+                            lose_all(f"{reason}, and a new one could not be started ({problem})")
+                            break
+                        idle_since = None
+                        continue
+                running = self._running() or {}
                 # no more units out than idle threads, so that a unit runs as soon as it is
                 # given out and a worker's death or restart concerns the unit it runs, not
                 # queued ones (Dask gives a task to the least occupied worker: an idle one)
-                for addr in self._free_slots(running, assigned) if pending else []:
+                for addr in self._free_slots(live, running, assigned, now) if pending else []:
                     u = pending.pop(0)
                     fut = self.client.submit(
                         fn, u.payload, key=f"vision2htn-unit-{token}-{u.index}", pure=False,
@@ -179,14 +354,24 @@ class DaskExecutor(Executor):
                     since[fut.key] = now
                     if not pending:
                         break
-                with contextlib.suppress(TimeoutError):
-                    dask_wait(list(futures), timeout=POLL, return_when="FIRST_COMPLETED")
+                if futures:
+                    with contextlib.suppress(TimeoutError):
+                        dask_wait(list(futures), timeout=POLL, return_when="FIRST_COMPLETED")
+                else:
+                    time.sleep(POLL)
                 now = time.monotonic()
-                running = self._running()
-                for key, w in running.items():
-                    if key in assigned and assigned[key] != w:
-                        # rerun elsewhere after its worker died: its clock starts again
-                        assigned[key], since[key] = w, now
+                seen = self._running()
+                if seen is not None:
+                    live = self._live_workers()
+                    for key, w in seen.items():
+                        if key in assigned and assigned[key] != w:
+                            # rerun elsewhere after its worker died: its clock starts again
+                            assigned[key], since[key] = w, now
+                    for key, w in assigned.items():
+                        if key not in seen and w not in live:
+                            # its worker is gone and it waits for another: no running time
+                            assigned[key], since[key] = "", now
+                running = seen or {}
                 for fut in sorted((f for f in futures if f.done()),
                                   key=lambda f: futures[f].index):
                     u = futures.pop(fut)
@@ -213,17 +398,17 @@ class DaskExecutor(Executor):
                 overdue = [f for f in futures if now - since[f.key] > futures[f].limit]
                 for fut in overdue:
                     u = futures.pop(fut)
-                    worker = running.get(fut.key, assigned[fut.key])
+                    # where it runs now: the worker it was given to may be gone
+                    worker = running.get(fut.key)
                     seconds = now - since.pop(fut.key)
                     assigned.pop(fut.key)
-                    fut.cancel(force=True)
-                    try:  # the planner thread cannot be stopped: the worker process goes
-                        self.client.restart_workers([worker], timeout=60)
-                    except Exception:
-                        logging.getLogger(__name__).warning(
-                            "could not restart worker %s after an overdue unit", worker)
+                    with contextlib.suppress(Exception):
+                        fut.cancel(force=True)
+                    if worker is not None and worker in self._live_workers():
+                        self._restart_worker(worker, now)
                     on_outcome(u, Outcome(OutcomeKind.OVERDUE, seconds=seconds,
                                           message=f"stopped after {seconds:.0f} s"))
         finally:
             if futures:
-                self.client.cancel(list(futures), force=True)
+                with contextlib.suppress(Exception):
+                    self.client.cancel(list(futures), force=True)
