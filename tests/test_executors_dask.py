@@ -25,10 +25,10 @@ from vision2htn.executors import Executor, Outcome, OutcomeKind, Unit
 
 pytest.importorskip("distributed", reason="the dask extra is not installed")
 
-import dask  # noqa: E402 - after the skip: the extra is optional
-import distributed  # noqa: E402
+import dask  # after the skip: the extra is optional
+import distributed
 
-from vision2htn.executors.dask import DaskExecutor  # noqa: E402
+from vision2htn.executors.dask import DaskExecutor
 
 FIX = Path(__file__).parent / "fixtures" / "evaluate"
 #: a unit's hard limit and the thread's join: far above what a loaded machine needs
