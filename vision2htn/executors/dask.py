@@ -185,11 +185,20 @@ class DaskExecutor(Executor):
             return f"{type(exc).__name__}: {exc}"
         return None
 
+    def _address(self) -> str:
+        try:
+            return str(self.client.scheduler.address)
+        except Exception:
+            return "(no scheduler)"
+
     def describe(self) -> str:
         n = len(self._live_workers())
         where = "LocalCluster" if self._cluster is not None else "cluster"
-        link = getattr(self.client, "dashboard_link", None)
-        return (f"dask: {where} of {n} worker(s) at {self.client.scheduler.address}"
+        try:
+            link = self.client.dashboard_link
+        except Exception:
+            link = None
+        return (f"dask: {where} of {n} worker(s) at {self._address()}"
                 + (f", dashboard {link}" if link else ""))
 
     def close(self) -> None:
@@ -229,14 +238,19 @@ class DaskExecutor(Executor):
         busy: dict[str, int] = {}
         for w in running.values():
             busy[w] = busy.get(w, 0) + 1
+        #: units whose worker is gone: the scheduler gives them the next idle thread
+        waiting = 0
         for key, w in assigned.items():
             if key not in running:
-                busy[w] = busy.get(w, 0) + 1
+                if w in live:
+                    busy[w] = busy.get(w, 0) + 1
+                else:
+                    waiting += 1
         slots: list[str] = []
         for addr in sorted(live):
             if addr not in self._restarting:
                 slots += [addr] * max(0, live[addr] - busy.get(addr, 0))
-        return slots
+        return slots[:max(0, len(slots) - waiting)]
 
     def _reopen_closed_workers(self, now: float) -> None:
         """Start again the workers the LocalCluster has closed (see the module docstring)."""
@@ -316,12 +330,12 @@ class DaskExecutor(Executor):
                     if waited > WARN_AFTER and not warned:
                         warned = True
                         log.warning("the Dask cluster at %s has had no live worker for %.0f s; "
-                                    "%d unit(s) wait", self.client.scheduler.address, waited,
+                                    "%d unit(s) wait", self._address(), waited,
                                     len(pending) + len(futures))
                     if self.no_worker_timeout is not None and waited > self.no_worker_timeout:
                         reason = f"the Dask cluster had no live worker for {waited:.0f} s"
                         if self._wanted is None:
-                            lose_all(f"{reason} (at {self.client.scheduler.address}; start "
+                            lose_all(f"{reason} (at {self._address()}; start "
                                      "workers, or raise no_worker_timeout)")
                             break
                         if recreated:
@@ -367,10 +381,13 @@ class DaskExecutor(Executor):
                         if key in assigned and assigned[key] != w:
                             # rerun elsewhere after its worker died: its clock starts again
                             assigned[key], since[key] = w, now
-                    for key, w in assigned.items():
-                        if key not in seen and w not in live:
-                            # its worker is gone and it waits for another: no running time
-                            assigned[key], since[key] = "", now
+                    for fut in futures:
+                        if fut.key not in seen and not fut.done():
+                            # not running (queued, or its worker is gone and it waits for
+                            # another): no running time
+                            since[fut.key] = now
+                            if assigned[fut.key] not in live:
+                                assigned[fut.key] = ""
                 running = seen or {}
                 for fut in sorted((f for f in futures if f.done()),
                                   key=lambda f: futures[f].index):
