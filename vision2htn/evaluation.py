@@ -679,7 +679,7 @@ def _run_jobs(jobs: Sequence[_Job], workers: int,
                           message=_overdue_message(job, out.seconds))
         elif out.kind is OutcomeKind.LOST:
             res = _result(job, ProblemStatus.ERROR, time.perf_counter(),
-                          message=f"the planner process died ({out.message})")
+                          message=f"the unit was lost: {out.message}")
         else:
             res = _result(job, ProblemStatus.ERROR, time.perf_counter(), message=out.message)
         results[job.index] = res

@@ -9,7 +9,8 @@ the same guarantees, so evaluation code never cares where it runs:
   killed) and reported :attr:`OutcomeKind.OVERDUE`; the function's own limits (the planner's
   timeout and memory bound) act first, from inside;
 - a unit whose worker process dies is run once more; a second death is reported
-  :attr:`OutcomeKind.LOST` with the reason;
+  :attr:`OutcomeKind.LOST` with the reason, and so is a unit that cannot be run at all (a Dask
+  cluster left without workers that cannot get any back): no executor waits for ever;
 - every unit is reported exactly once, on the calling thread, as it finishes; the caller
   journals it (the journal stays the single source of truth, so a run interrupted on one
   executor resumes on another).
@@ -62,7 +63,8 @@ class OutcomeKind(str, enum.Enum):
     DONE = "done"
     #: the function raised; ``message`` names the exception
     FAILED = "failed"
-    #: the worker process died twice while running the unit (killed, out of memory)
+    #: the worker process died twice while running the unit (killed, out of memory), or no
+    #: worker could run it (``message`` says which)
     LOST = "lost"
     #: the unit ran past its hard limit and was stopped
     OVERDUE = "overdue"
