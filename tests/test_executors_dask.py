@@ -181,3 +181,23 @@ def test_a_cluster_of_your_own_without_workers_is_reported_after_the_bound(
             assert o.kind is OutcomeKind.LOST and "no live worker" in o.message
             assert "raise no_worker_timeout" in o.message
         assert not list(tmp_path.glob("runs-*"))  # nothing ran
+
+
+def test_a_result_that_cannot_be_fetched_is_waited_for_not_lost(
+        one_worker: DaskExecutor, workers_module: Any, tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # the first fetch of a result times out (its worker died after finishing the unit): the
+    # unit stays due and is reported once, when its result comes
+    real = distributed.Future.result
+    calls: list[float | None] = []
+
+    def flaky(self: Any, timeout: float | None = None) -> Any:
+        calls.append(timeout)
+        if len(calls) == 1:
+            raise TimeoutError("the worker holding it is gone")
+        return real(self, timeout=timeout)
+
+    monkeypatch.setattr(distributed.Future, "result", flaky)
+    got = _run_guarded(one_worker, workers_module.unit, [Unit(0, ("ok", str(tmp_path)), GUARD)])
+    assert got[0].kind is OutcomeKind.DONE and str(got[0].value).startswith("ok in")
+    assert len(calls) >= 2 and all(t is not None for t in calls)  # every fetch is bounded

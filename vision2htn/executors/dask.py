@@ -32,7 +32,8 @@ The guarantees of :mod:`vision2htn.executors` hold here too:
   a restart for an overdue unit takes the other units of that worker along (they are rerun).
 
 Every call to the cluster that can block is bounded (a worker restart by
-:data:`RESTART_TIMEOUT`, closing a cluster by :data:`CLOSE_TIMEOUT`).  Progress shows in the
+:data:`RESTART_TIMEOUT`, fetching a result by :data:`FETCH_TIMEOUT`, closing a cluster by
+:data:`CLOSE_TIMEOUT`).  Progress shows in the
 cluster's dashboard (task prefix ``vision2htn-unit``); :meth:`describe` names its address.
 Dask's own log messages are silenced below ``log_level`` (``logging.ERROR``); pass
 ``log_level=logging.INFO`` to see the scheduler's and the nannies' messages.
@@ -60,6 +61,8 @@ POLL = 0.5
 NO_WORKER_TIMEOUT = 120.0
 #: seconds to wait for the restart of an overdue unit's worker (it goes on in the background)
 RESTART_TIMEOUT = 20.0
+#: seconds to wait for a finished unit's result to come from its worker
+FETCH_TIMEOUT = 10.0
 #: seconds to wait for a cluster or client to close
 CLOSE_TIMEOUT = 20.0
 #: seconds to wait for the workers of a new LocalCluster
@@ -391,12 +394,18 @@ class DaskExecutor(Executor):
                 running = seen or {}
                 for fut in sorted((f for f in futures if f.done()),
                                   key=lambda f: futures[f].index):
+                    status = fut.status
+                    try:
+                        value = fut.result(timeout=FETCH_TIMEOUT) if status == "finished" else None
+                        exc = fut.exception(timeout=FETCH_TIMEOUT) if status == "error" else None
+                    except TimeoutError:
+                        # its result sat on a worker that died before it was fetched: the
+                        # scheduler runs it again (it waits like a unit whose worker died)
+                        since[fut.key], assigned[fut.key] = now, ""
+                        continue
                     u = futures.pop(fut)
                     assigned.pop(fut.key, None)
                     seconds = now - since.pop(fut.key, now)
-                    status = fut.status
-                    value = fut.result() if status == "finished" else None
-                    exc = fut.exception() if status == "error" else None
                     # forget the key at once: while the client holds it, the scheduler
                     # recomputes a reported unit whose result sat on a worker that died
                     # later, and that rerun takes a worker slot from the units still due
