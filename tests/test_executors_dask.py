@@ -3,8 +3,9 @@
 Dask's ``LocalCluster`` closes for good the nanny of a worker that is away when its lost-worker
 timeout (15 s) after an earlier loss of that worker expires — also while the nanny is
 restarting that worker, which is what a loaded machine does after a kill: the cluster then has
-no worker and nobody starts one.  Setting the timeout to 0 s makes that happen at every loss,
-so these tests reproduce it at once.  Verdicts do not depend on speed: a unit's hard limit and
+no worker and nobody starts one.  The executor's cluster leaves a restarting nanny alone, and
+the executor starts closed ones again; these tests apply Dask's rule with a timeout of 0 s, so
+that the nanny is closed at every loss.  Verdicts do not depend on speed: a unit's hard limit and
 a thread's join only keep a broken executor from hanging the suite.
 """
 
@@ -28,7 +29,7 @@ pytest.importorskip("distributed", reason="the dask extra is not installed")
 import dask  # after the skip: the extra is optional
 import distributed
 
-from vision2htn.executors.dask import DaskExecutor
+from vision2htn.executors.dask import DaskExecutor, _local_cluster_class
 
 FIX = Path(__file__).parent / "fixtures" / "evaluate"
 #: a unit's hard limit and the thread's join: far above what a loaded machine needs
@@ -53,8 +54,11 @@ def one_worker(workers_module: Any) -> Iterator[DaskExecutor]:
 
 
 @pytest.fixture
-def lost_at_once() -> Iterator[None]:
-    """Dask closes the nanny of a lost worker at once, before it can restart the worker."""
+def lost_at_once(one_worker: DaskExecutor, monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """The cluster closes the nanny of a lost worker at once, before it can restart the worker
+    (Dask's rule; the executor's cluster would leave a restarting nanny alone)."""
+    cls = _local_cluster_class()
+    monkeypatch.setattr(cls, "_starts_its_worker", staticmethod(lambda nanny: False))
     with dask.config.set({"distributed.deploy.lost-worker-timeout": "0s"}):
         yield
 
@@ -201,3 +205,21 @@ def test_a_result_that_cannot_be_fetched_is_waited_for_not_lost(
     got = _run_guarded(one_worker, workers_module.unit, [Unit(0, ("ok", str(tmp_path)), GUARD)])
     assert got[0].kind is OutcomeKind.DONE and str(got[0].value).startswith("ok in")
     assert len(calls) >= 2 and all(t is not None for t in calls)  # every fetch is bounded
+
+
+def test_the_cluster_closes_only_a_nanny_that_does_not_restart_its_worker(
+        one_worker: DaskExecutor) -> None:
+    cluster = one_worker._cluster
+    assert cluster is not None and isinstance(cluster, distributed.LocalCluster)
+    nanny = next(iter(cluster.workers.values()))
+    assert type(cluster)._starts_its_worker(nanny)  # up, with its worker process
+
+    from distributed.core import Status
+
+    class Closed:
+        status = Status.closed
+
+        def is_alive(self) -> bool:
+            return False
+
+    assert not type(cluster)._starts_its_worker(Closed())

@@ -92,6 +92,61 @@ def _check_address(address: str) -> str:
     return address if "://" in address else f"tcp://{address}"
 
 
+_CLUSTER_CLASS: Any = None
+
+
+def _local_cluster_class() -> Any:
+    """``distributed.LocalCluster``, except that the nanny of a lost worker is closed only when
+    it is not starting that worker again.
+
+    Dask's ``SpecCluster`` closes the nanny of a worker that is away when the lost-worker
+    timeout after its loss expires, also while the nanny is restarting it (often, on a loaded
+    machine), and then starts none.  Here a running nanny with a live process is left to finish;
+    a nanny that is closed or has no process is closed as Dask does (and the executor starts it
+    again).  Should Dask rename the hook, its own rule applies and the executor still starts the
+    closed workers again.
+    """
+    global _CLUSTER_CLASS
+    if _CLUSTER_CLASS is not None:
+        return _CLUSTER_CLASS
+    import asyncio
+
+    import dask
+    import distributed
+    from dask.utils import parse_timedelta
+    from distributed.core import Status
+    from distributed.deploy.cluster import Cluster
+
+    class NannyKeepingLocalCluster(distributed.LocalCluster):  # type: ignore[misc]
+        @staticmethod
+        def _starts_its_worker(nanny: Any) -> bool:
+            """The nanny is up and its worker process exists (it registers once started)."""
+            return bool(nanny.status == Status.running and nanny.is_alive())
+
+        def _update_worker_status(self, op: str, msg: Any) -> None:
+            if op != "remove":
+                super()._update_worker_status(op, msg)
+                return
+            name = self.scheduler_info["workers"][msg]["name"]
+
+            def close_if_dead() -> None:
+                nanny = self.workers.get(name)
+                known = self.scheduler_info["workers"]
+                if (nanny is None or msg in known
+                        or any(d["name"] == name for d in known.values())
+                        or self._starts_its_worker(nanny)):
+                    return
+                self._futures.add(asyncio.ensure_future(nanny.close()))
+                del self.workers[name]
+
+            delay = parse_timedelta(dask.config.get("distributed.deploy.lost-worker-timeout"))
+            asyncio.get_running_loop().call_later(delay, close_if_dead)
+            Cluster._update_worker_status(self, op, msg)
+
+    _CLUSTER_CLASS = NannyKeepingLocalCluster
+    return _CLUSTER_CLASS
+
+
 class DaskExecutor(Executor):
     """Units as tasks on a Dask cluster (``workers`` processes of a ``LocalCluster`` when no
     ``scheduler`` address or ``client`` is given).
@@ -159,7 +214,7 @@ class DaskExecutor(Executor):
             # a worker holds only the unit it runs, so "processing" means "running"
             "distributed.scheduler.worker-saturation": 1.0,
         }):
-            cluster = distributed.LocalCluster(
+            cluster = _local_cluster_class()(
                 n_workers=self._wanted, threads_per_worker=1, processes=True,
                 host="127.0.0.1", dashboard_address="127.0.0.1:0",
                 silence_logs=self._log_level)
