@@ -15,11 +15,12 @@ The guarantees of :mod:`vision2htn.executors` hold here too:
   starts allows one such rerun (``distributed.scheduler.allowed-failures = 1``), after which
   the unit is reported LOST with the scheduler's reason.  On a cluster of your own, its
   scheduler's setting decides (Dask's default allows three reruns);
-- *a cluster without workers*: the ``LocalCluster`` closes for good the nanny of a worker that
-  is away when its lost-worker timeout (``distributed.deploy.lost-worker-timeout``, 15 s) after
-  an earlier loss of that worker expires — also while the nanny is restarting it, which is
-  common when workers are killed (an overdue unit, a crash) on a loaded machine.  The executor
-  starts such workers again (``cluster.scale``).  When the cluster has had no live worker for
+- *a cluster without workers*: Dask's ``LocalCluster`` closes for good the nanny of a worker
+  that is away when its lost-worker timeout (``distributed.deploy.lost-worker-timeout``, 15 s)
+  after an earlier loss of that worker expires — also while the nanny is restarting it, which
+  is common when workers are killed (an overdue unit, a crash) on a loaded machine.  The
+  cluster started here closes only a nanny that does not restart its worker, and the executor
+  starts closed workers again (``cluster.scale``).  When the cluster has had no live worker for
   ``no_worker_timeout`` seconds (120 s by default for a ``LocalCluster``), the ``LocalCluster``
   is started anew once per run and the units it held are given out again; if that fails too,
   the units not yet reported are reported LOST with the reason.  On a cluster of your own the
