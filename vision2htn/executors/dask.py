@@ -323,10 +323,9 @@ class DaskExecutor(Executor):
         if have >= wanted:
             return
         self._last_reopen = now
-        log.warning("the Dask LocalCluster runs %d of its %d worker(s): Dask closed the nanny "
-                    "of a worker that was away when its lost-worker timeout expired (while the "
-                    "nanny restarted it after a crash or a kill); starting them again",
-                    have, wanted)
+        log.warning("the Dask LocalCluster runs %d of its %d worker(s) (the nanny of a lost "
+                    "worker was closed when its lost-worker timeout expired); starting them "
+                    "again", have, wanted)
         with contextlib.suppress(Exception):
             cluster.scale(wanted)
 
