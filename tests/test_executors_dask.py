@@ -175,7 +175,7 @@ def test_units_are_lost_with_the_reason_when_no_cluster_can_be_started(
 def test_a_cluster_of_your_own_without_workers_is_reported_after_the_bound(
         workers_module: Any, tmp_path: Path) -> None:
     # a scheduler nobody gives workers to (in this process: no worker process is started)
-    with distributed.LocalCluster(n_workers=0, processes=False, host="127.0.0.1",
+    with distributed.LocalCluster(n_workers=0, processes=False,  # in-process: inproc://
                                   dashboard_address="127.0.0.1:0") as c, \
             distributed.Client(c) as client:
         assert DaskExecutor(client=client).no_worker_timeout is None  # by default: it waits
