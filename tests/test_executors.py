@@ -240,7 +240,7 @@ def test_experiment_on_dask_equals_local_and_holds_the_rate_limit(
         dask_executor: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Cells as units on a LocalCluster: learn over HTTP from the workers (the loopback fake
     server), evaluate in the worker; the same observations as threads here; the requests of
-    all workers together keep the grid's rate (a lower bound on the gaps, whatever the load);
+    all workers together keep the grid's rate (the slots its limiter grants, journalled);
     a rerun on either executor sends no request (the reply caches are shared)."""
     import io
     import sys
@@ -251,6 +251,19 @@ def test_experiment_on_dask_equals_local_and_holds_the_rate_limit(
     from vision2htn.experiment import load_cell_results, run_experiment
 
     monkeypatch.setenv("HOME", str(tmp_path))
+    # the slots the cluster's limiter grants, journalled by the workers: the rate is checked on
+    # them, not on arrival times (a loaded machine delays a request after its slot, which
+    # shortens the next gap at the server without any fault of the limiter)
+    from vision2htn import ratelimit
+
+    journal = tmp_path / "slots.tsv"
+    init = ratelimit.DaskRateLimit.__init__
+
+    def journalled(self: Any, *args: Any, **kw: Any) -> None:
+        init(self, *args, **kw)
+        self.journal = str(journal)
+
+    monkeypatch.setattr(ratelimit.DaskRateLimit, "__init__", journalled)
     good = (Path(__file__).resolve().parent.parent / "examples" / "blocksworld" /
             "domain.hddl").read_text()
     arrivals: list[float] = []
@@ -267,8 +280,11 @@ def test_experiment_on_dask_equals_local_and_holds_the_rate_limit(
         assert re.search(r"cells on dask: LocalCluster of [12] worker\(s\) at tcp://127\.0\.0\.1:",
                          err.getvalue()), err.getvalue()
         assert len(arrivals) == 4
-        gaps = [b - a for a, b in itertools.pairwise(arrivals)]
-        assert min(gaps) >= 0.5 - 0.05, gaps  # 120 requests per minute: 0.5 s apart
+        slots = [float(line.split("\t")[1]) for line in journal.read_text().splitlines()]
+        assert len(slots) == 4 and all(line.startswith("local\t")
+                                       for line in journal.read_text().splitlines())
+        gaps = [b - a for a, b in itertools.pairwise(slots)]
+        assert min(gaps) >= 0.5 - 1e-6, gaps  # 120 requests per minute: slots 0.5 s apart
         assert (tmp_path / "local" / "observations.json").read_text() == (
             tmp_path / "dask" / "observations.json").read_text()
         assert [r.evaluation for r in load_cell_results(tmp_path / "local")] == [

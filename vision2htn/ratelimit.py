@@ -58,11 +58,19 @@ class RateLimit:
 
 class DaskRateLimit:
     """Requests per minute per provider, shared by every worker of a Dask cluster (it pickles
-    to its rates and name; the lock and the slot live on the scheduler)."""
+    to its rates and name; the lock and the slot live on the scheduler).
 
-    def __init__(self, requests_per_minute: Mapping[str, float], name: str = "vision2htn") -> None:
+    ``journal``: a file (which every worker sees) to which each granted slot is appended as a
+    line ``provider<TAB>slot`` (wall-clock seconds), for an audit of the rate the grid kept:
+    the slots are what the limiter promises, whatever delays a loaded machine adds between a
+    slot and the request's arrival.
+    """
+
+    def __init__(self, requests_per_minute: Mapping[str, float], name: str = "vision2htn",
+                 journal: str | None = None) -> None:
         self.rates = {k.lower(): float(v) for k, v in requests_per_minute.items()}
         self.name = name
+        self.journal = journal
 
     def _key(self, provider: str) -> str:
         return f"{self.name}-rate-{provider.lower()}"
@@ -91,5 +99,8 @@ class DaskRateLimit:
                 last = now
             slot = max(now, last)
             var.set(slot + step)
+            if self.journal is not None:  # under the lock: lines in slot order
+                with open(self.journal, "a", encoding="utf-8") as f:
+                    f.write(f"{provider.lower()}\t{slot!r}\n")
         if slot > now:
             time.sleep(slot - now)
