@@ -537,7 +537,8 @@ class _Reader:
         v = self.tokens.values
         for i in range(min(k, len(v)) - 1, block.lo - 1, -1):
             role = _NAME_ROLE.get(v[i].lower())
-            if role is not None:
+            # a '-' makes the next name a type, not the names after that type
+            if role is not None and (v[i] != "-" or i == k - 1):
                 return role
         return "a name"
 

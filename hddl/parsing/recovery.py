@@ -50,6 +50,10 @@ Item = int | tuple[str, int]
 #: repairs after one another (each after the furthest-reaching repair of the round before)
 MAX_ROUNDS = 3
 _DECLARATIONS = (":task", ":action", ":method")
+#: every top-level form of a domain, problem or task file (its keyword after the "(")
+_FORMS = frozenset((*_DECLARATIONS, ":requirements", ":types", ":constants", ":predicates",
+                    ":functions", ":domain", ":objects", ":htn", ":init", ":goal", ":metric",
+                    ":constraints"))
 
 
 class _Attempt:
@@ -70,11 +74,14 @@ class _Attempt:
 def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> Any:
     """The declaration of the form at tokens ``i..j`` repaired as the module says, or None."""
     v = r.tokens.values
-    if j - i < 4 or v[i] != "(" or v[i + 1].lower() not in _DECLARATIONS:
+    if j - i < 3 or v[i] != "(" or v[i + 1].lower() not in _FORMS:
         return None
     k = r.last_error
-    if not (i + 2 < k < j):
-        return None  # at the name (nothing to keep under it) or at the end of the form
+    # a declaration broken at its name has nothing to keep under it; a section (`:types`,
+    # `:init`, ...) may be broken at its first element
+    first = i + 3 if v[i + 1].lower() in _DECLARATIONS else i + 2
+    if not (first <= k < j):
+        return None
     error = r.diagnostics[-1] if r.diagnostics else None
     # one repair before several (each round reports a mistake of its own), and the repairs
     # of 1-3 (they keep every part) before those of 4
@@ -179,6 +186,10 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
             word = words.get(name)
             if word is not None:
                 out.append(_Attempt([*seq[:at], (word, x), *seq[at:]], a.close, keyword=True))
+    if isinstance(x, int) and here[:1] == "?" and len(here) > 1 and "NAME" in expected \
+            and "VAR" not in expected:
+        # a variable where only a name fits (`(:objects ?t1 - truck)`): the name it spells
+        out.append(_Attempt([*seq[:at], (here[1:], x), *seq[at + 1 :]], a.close))
     if here not in ("(", ")"):
         out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close))
     if at > 3 and _value(v, seq[at - 1]) not in ("(", ")"):
@@ -190,6 +201,12 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
             # `((x ...))`: one pair too many (only then: unwrapping `(p ?x)` inside a list
             # would spill its words into the list around it)
             out.append(_Attempt([x for p, x in enumerate(seq) if p not in (at, m)], a.close))
+    if here == "(" and "NAME" in expected:
+        # a group of plain names where a name fits (`(:types a (b c) - t)`): its names
+        m = _match(v, seq, at)
+        inner = [_value(v, y) for y in seq[at + 1 : m]] if m is not None else []
+        if inner and all(w not in ("(", ")") and w[0] not in "?:-" for w in inner):
+            out.append(_Attempt([y for p, y in enumerate(seq) if p not in (at, m)], a.close))
     if drop_groups and here == "(":
         # the group that starts here (`(and)` where its keyword was left out)
         m = _match(v, seq, at)
@@ -283,6 +300,9 @@ def _tokens(r: _Reader, a: _Attempt) -> Tokens:
             prev = x[1] - 1
             values.append(")")
             offsets.append(starts[prev] + len(v[prev]) - 1)
+        elif v[x[1]] == "?" + x[0]:  # a variable read as the name it spells
+            values.append(x[0])
+            offsets.append(starts[x[1]] + 1)
         else:  # an inserted keyword starts where the token after it starts
             values.append(x[0])
             offsets.append(starts[x[1]])

@@ -1,0 +1,179 @@
+"""One syntax mistake in any section of a domain or problem gives one diagnostic (issue 12 §8).
+
+``(:requirements ...)``, ``(:types ...)``, ``(:predicates ...)``, ``(:objects ...)``,
+``(:init ...)``, ``(:htn ...)``, ``(:goal ...)`` and the other top-level forms are repaired as
+declarations are (:mod:`hddl.parsing.recovery`): the section is kept with every element that
+can be read, so a broken ``:predicates`` entry does not make every use of the other predicates
+"undeclared" (H114), nor a broken ``:objects`` list every object "not an object" (H118).
+
+Each case gives the whole-file findings of ``hddl.validate`` (exactly one) and the section as
+recovered.  The cascade each case gave before sections were repaired (the section dropped) is
+in the comment: that count is what the test would see without the repair.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from test_parse_recovery import DOMAIN
+
+import hddl
+from hddl import ast as A
+from hddl.parsing import load
+
+PROBLEM = """\
+(define (problem p1) (:domain minitransport)
+  (:requirements :typing)
+  (:objects l1 l2 - location t1 - truck p1 - package)
+  (:htn :parameters () :subtasks (and (task0 (deliver p1 l2))) :ordering ())
+  (:init (at t1 l1) (at p1 l1) (road l1 l2) (road l2 l1))
+  (:goal (and (at p1 l2))))
+"""
+
+NUMERIC = """\
+(define (domain fuel)
+  (:requirements :typing :hierarchy :numeric-fluents)
+  (:types car)
+  (:predicates (moved ?c - car))
+  (:functions (fuel ?c - car) (capacity ?c - car) - number)
+  (:task move :parameters (?c - car))
+  (:method m-move :parameters (?c - car) :task (move ?c) :ordered-subtasks (and (drive ?c)))
+  (:action drive :parameters (?c - car)
+    :precondition (>= (fuel ?c) 1)
+    :effect (and (moved ?c) (decrease (fuel ?c) 1) (assign (capacity ?c) 10))))
+"""
+
+
+def _findings(domain: str, problem: str | None = None) -> list[tuple[str, int, int, str]]:
+    report = hddl.validate(domain, problem)
+    return [
+        (d.code, d.span.line if d.span else 0, d.span.column if d.span else 0, d.message)
+        for d in report
+        if d.severity is not hddl.Severity.INFO
+    ]
+
+
+def _edit(text: str, old: str, new: str) -> str:
+    assert text.count(old) == 1, old
+    return text.replace(old, new)
+
+
+def _section(node: Any, field: str) -> Any:
+    return getattr(node, field)
+
+
+_CLEAN_DOMAIN = load(DOMAIN).node
+_CLEAN_PROBLEM = load(PROBLEM).node
+_CLEAN_NUMERIC = load(NUMERIC).node
+
+# name: (which file, old, new, expected (code, line, column, words), the field kept, how:
+# "same" = equal to the clean file's; a callable = a check of the recovered value)
+CASES: dict[str, tuple[str, str, str, tuple[str, int, int, str], str, Any]] = {
+    # before: 4 (the requirements dropped: three H502 "requirement not declared")
+    "requirements-flag-without-colon": (
+        "domain", "(:requirements :typing", "(:requirements typing :typing",
+        ("H001", 2, 18, "unexpected name 'typing'"), "requirements", "same",
+    ),
+    # before: 29 (the types dropped: every typed parameter "type not declared", H113)
+    "types-name-in-parentheses": (
+        "domain", "(:types location locatable - object", "(:types location (locatable) - object",
+        ("H001", 3, 20, "unexpected '('"), "types", "same",
+    ),
+    # before: 29
+    "types-dash-twice": (
+        "domain", "(:types location locatable - object", "(:types location locatable - - object",
+        ("H001", 3, 32, "unexpected '-'"), "types", "same",
+    ),
+    # before: 11 (the predicates dropped: every atom "predicate not declared", H114)
+    "predicates-missing-paren": (
+        "domain", "(in ?p - package ?t - truck)", "(in ?p - package ?t - truck",
+        ("H003", 7, 5, "missing ')' to close (in opened at line 6, column 5, before '('"),
+        "predicates", "same",
+    ),
+    # before: 10
+    "predicates-stray-word": (
+        "domain", "(in ?p - package ?t - truck)", "(in ?p - package banana ?t - truck)",
+        ("H001", 6, 22, "unexpected name 'banana'"), "predicates", "same",
+    ),
+    # before: 9 (the objects dropped: every use "not an object or constant", H118)
+    "objects-name-in-parentheses": (
+        "problem", "l2 - location t1 - truck", "l2 - location (t1) - truck",
+        ("H001", 3, 30, "unexpected '('"), "objects", "same",
+    ),
+    # before: 9; the message names what fits there (an object, not a type)
+    "objects-variable-for-a-name": (
+        "problem", "l2 - location t1 - truck", "l2 - location ?t1 - truck",
+        ("H001", 3, 30, "unexpected variable '?t1'; expected ')' or an object name"),
+        "objects", "same",
+    ),
+    # before: 2 (the H003 of the form beside the parser's error) and the facts lost
+    "init-missing-paren": (
+        "problem", "(at p1 l1) (road l1 l2)", "(at p1 l1 (road l1 l2)",
+        ("H003", 5, 31, "missing ')' to close (at opened at line 5, column 21, before '('"),
+        "init", "same",
+    ),
+    # before: 1, and the facts lost
+    "init-stray-variable": (
+        "problem", "(at p1 l1) (road l1 l2)", "(at p1 l1) ?x (road l1 l2)",
+        ("H001", 5, 32, "unexpected variable '?x'"), "init", "same",
+    ),
+    # before: 1, and the goal lost
+    "goal-stray-word": (
+        "problem", "(:goal (and (at p1 l2)))", "(:goal (and (at p1 l2) banana))",
+        ("H001", 6, 26, "unexpected name 'banana'"), "goal", "same",
+    ),
+    # before: 1, and the initial task network lost (the problem had nothing to solve)
+    "htn-stray-word": (
+        "problem", "(task0 (deliver p1 l2))", "(task0 (deliver p1 l2) banana)",
+        ("H001", 4, 62, "unexpected name 'banana'"), "htn", "same",
+    ),
+    # before: 1, and the initial task network lost
+    "htn-ordering-without-operator": (
+        "problem", ":ordering ()", ":ordering (t1 t2)",
+        ("H001", 4, 75, "unexpected name 't1'"), "htn",
+        lambda h: h.network.subtasks == _CLEAN_PROBLEM.htn.network.subtasks  # type: ignore[union-attr]
+        and h.network.ordering == (),
+    ),
+    # before: 3 (the functions dropped: each use "function not declared", H120)
+    "functions-stray-word": (
+        "numeric", "(capacity ?c - car) - number", "(capacity ?c - car) banana - number",
+        ("H001", 5, 51, "unexpected name 'banana'"), "functions", "same",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_one_mistake_in_a_section_is_one_finding(name: str) -> None:
+    which, old, new, expected, field, how = CASES[name]
+    base = {"domain": DOMAIN, "problem": PROBLEM, "numeric": NUMERIC}[which]
+    clean = {"domain": _CLEAN_DOMAIN, "problem": _CLEAN_PROBLEM, "numeric": _CLEAN_NUMERIC}[which]
+    text = _edit(base, old, new)
+    got = _findings(DOMAIN, text) if which == "problem" else _findings(text)
+    code, line, column, words = expected
+    assert [(c, ln, col) for c, ln, col, _ in got] == [(code, line, column)], got
+    assert words in got[0][3], got[0][3]
+    node = load(text).node
+    recovered = _section(node, field)
+    if how == "same":
+        assert recovered == _section(clean, field)
+    else:
+        assert how(recovered), recovered
+    # every other part of the file is as written
+    for other in ("requirements", "types", "constants", "predicates", "tasks", "methods",
+                  "actions", "objects", "init", "goal", "htn", "functions"):
+        if other != field and hasattr(clean, other):
+            assert _section(node, other) == _section(clean, other), other
+
+
+def test_the_clean_files_have_no_findings() -> None:
+    assert _findings(DOMAIN, PROBLEM) == []
+    assert _findings(NUMERIC) == []
+
+
+def test_a_section_broken_beyond_repair_is_dropped_with_its_error() -> None:
+    text = _edit(PROBLEM, "(:goal (and (at p1 l2)))", "(:goal ) ( ) ( (at p1 l2)))")
+    parsed = load(text)
+    assert parsed.report.errors
+    node = parsed.node
+    assert isinstance(node, A.Problem) and node.objects == _CLEAN_PROBLEM.objects  # type: ignore[union-attr]
