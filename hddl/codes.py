@@ -60,6 +60,8 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     # H040-H049: what a file really holds (owner: issue 12, backends and input)
     ("H040", E, "invalid encoding", "Bytes that are not valid UTF-8 (e.g. a Latin-1 file); files are read as UTF-8 with or without a BOM, or UTF-16 with a BOM. The message names line, column and the bytes; they are read as U+FFFD."),
     ("H041", E, "forbidden character in a name", "A name holds a control character, a terminal escape, a bidirectional-text control or '/'; such names cannot be printed safely or passed to planners. The character is shown escaped."),
+    # H047 (owner: issue 12 §8, PANDA's lexical rules)
+    ("H047", W, "PANDA rejects this spelling", "A word hddl reads but pandaPIparser's lexer does not: a name or variable that is not a letter followed by letters, digits, '-' and '_' (`1market`, `crate.1`, `?to.x`), a keyword not in lower case (`:ACTION`, `(AND`), a number used as an object name, or a ';' comment on the last line with no newline after it. Reported once per word (the first ten, then a count); see docs/grammar.md, 'PANDA's lexical rules'."),
     ("H049", E, "nested too deeply", "A top-level form nests parentheses more than 128 levels deep (`hddl.parsing.core.MAX_NESTING`; real files stay below 10). The form is reported at the first '(' past the limit and skipped, so no later stage meets a formula it cannot walk."),
     # --- H1xx names (owner: validate) -------------------------------------------------------
     ("H101", W, "duplicate type", "A type is declared twice with the same parent; the second declaration is redundant."),

@@ -226,6 +226,13 @@ def test_spans_point_into_the_file() -> None:
 
 @pytest.mark.parametrize("name", sorted(p.name for p in FIX.iterdir()))
 def test_every_fixture_is_clean(name: str) -> None:
+    if name == "case_insensitive.hddl":
+        # read as written (PDDL keywords are case-insensitive), with the H047 warnings that
+        # pandaPIparser, which reads keywords in lower case only, rejects it
+        parsed = load(FIX / name)
+        assert parsed.report.ok and parsed.node is not None, parsed.report.to_text()
+        assert {d.code for d in parsed.report.warnings} == {"H047"}
+        return
     parse(name)
 
 

@@ -33,7 +33,7 @@ from ..runtime import paused_gc
 from ..source import UNSAFE, Source, Span, printable
 from . import fast
 from .driver import NoParse, driver_for
-from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
+from .lexer import MAX_SPELLING_WARNINGS, Block, Tok, TokenLexer, Tokens, panda_spellings, tokenize
 from .recovery import recover_declaration
 from .transform import Builder, Section
 
@@ -1089,6 +1089,8 @@ def parse_source(
             builder.begin(source, diagnostics)
             reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast, use_whole, use_driver)
             node = reader.read(kind)
+        if node is not None:  # (not on text that is no definition at all: a model's prose)
+            diagnostics.extend(_spelling_findings(source, tokens))
         if len(tokens.values) >= _BIG_INPUT and gc.isenabled() is False:
             # The AST of a big file is millions of young objects with no cycles: once the
             # collector is back on, its first young-generation pass (and the next ones, as
@@ -1132,6 +1134,34 @@ def _encoding_errors(source: Source) -> list[Diagnostic]:
                 source.span(offset, offset + 1),
             )
         )
+    return out
+
+
+def _spelling_findings(source: Source, tokens: Tokens) -> list[Diagnostic]:
+    """H047 for what pandaPIparser rejects though this grammar reads it (see
+    :func:`~hddl.parsing.lexer.panda_spellings`), the first of each word; H001 for a '?' with
+    no name after it, which neither reads as a variable."""
+    out: list[Diagnostic] = []
+    warned = 0
+    found = panda_spellings(source.text, tokens)
+    for k, word, why in found:
+        if k < 0:
+            offset = tokens.comments[-1][0]
+            span = source.span(offset, offset + len(word))
+        else:
+            span = source.span(tokens.starts[k], tokens.starts[k] + len(word))
+        if word == "?":
+            out.append(codes.make("H001", "a variable needs a name after '?'", span,
+                                  hint="write ?x, ?from, ...: '?' and a letter, then letters, digits, '-' and '_'"))
+            continue
+        warned += 1
+        if warned <= MAX_SPELLING_WARNINGS:
+            out.append(codes.make("H047", f"'{printable(word)}': {why}", span,
+                                  hint="hddl reads it; spell it as PANDA does so the planner reads it too"))
+    if warned > MAX_SPELLING_WARNINGS:
+        out.append(codes.make(
+            "H047", f"{warned - MAX_SPELLING_WARNINGS} more word(s) that pandaPIparser rejects after this point",
+            out[-1].span))
     return out
 
 

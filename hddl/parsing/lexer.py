@@ -217,3 +217,75 @@ def _prefix_related(a: str, b: str) -> bool:
 
 #: token types never adapted to the parser state
 _FIXED = frozenset({"LPAR", "RPAR", "VAR", "NAME"})
+
+
+# ------------------------------------------------------------------------------ PANDA's spelling
+
+#: a name or a variable as PANDA's lexer reads it (and as the PDDL BNF defines ``<name>``): a
+#: letter, then letters, digits, '-' and '_' (ASCII only)
+_PANDA_NAME_RE = re.compile(r"\??[A-Za-z][A-Za-z0-9_-]*\Z")
+#: words PANDA reads only in lower case (our grammar reads every keyword in any case)
+_PANDA_LOWER = frozenset({"define", "domain", "problem", "and", "or", "not", "imply", "exists",
+                          "forall", "when", "either"})
+#: spellings reported one by one before the rest are summed up
+MAX_SPELLING_WARNINGS = 10
+
+
+def panda_spellings(text: str, tokens: Tokens) -> list[tuple[int, str, str]]:
+    """What this file spells in a way pandaPIparser rejects though the grammar here reads it:
+    ``(token index or -1, word, why)``, at most one per distinct word, in file order.
+
+    * a name or variable that is not a letter followed by letters, digits, '-' and '_'
+      (``1market``, ``crate.1``, ``?to.x``; numbers in numeric expressions excepted);
+    * a keyword not in lower case (``:ACTION``, ``(AND``, ``DEFINE``);
+    * a ``;`` comment with words in it on the last line and no newline after it (PANDA's
+      comment rule needs one: the file is then a syntax error there; a bare ``;`` is fine).
+    """
+    out: list[tuple[int, str, str]] = []
+    seen: set[str] = set()
+    values = tokens.values
+    for k, v in enumerate(values):
+        if v in seen or v in ("(", ")"):
+            continue
+        c = v[0]
+        why = ""
+        if c == ":":
+            low = v.lower()
+            if low != v and _PANDA_NAME_RE.match(low[1:]):
+                why = f"pandaPIparser reads keywords in lower case only: write '{low}'"
+        elif v.lower() in _PANDA_LOWER and k and values[k - 1] == "(" and v != v.lower():
+            why = f"pandaPIparser reads keywords in lower case only: write '{v.lower()}'"
+        elif c == "?" or (c not in "-=<>+*/" and not _NUMBER_RE.match(v)):
+            if not _PANDA_NAME_RE.match(v) and v not in _PANDA_OPERATORS:
+                what = "variable" if c == "?" else "name"
+                why = (f"pandaPIparser does not read '{v}' as a {what}: a {what} is "
+                       f"{'? and ' if c == '?' else ''}a letter, then letters, digits, '-' and '_'")
+        elif _NUMBER_RE.match(v) and k and values[k - 1] not in ("(",) and _names_expected(values, k):
+            why = f"pandaPIparser does not read the number '{v}' as a name: a name starts with a letter"
+        if why:
+            seen.add(v)
+            out.append((k, v, why))
+    if tokens.comments:
+        offset, comment = tokens.comments[-1]
+        # (PANDA takes a last line of only ';' and blanks, not one with a word after them)
+        if offset + len(comment) == len(text) and comment.lstrip(";").strip() \
+                and (not values or tokens.starts[-1] < offset):
+            out.append((-1, comment, "pandaPIparser needs a newline after a comment on the last "
+                        "line (without one the file is a syntax error there)"))
+    return out
+
+
+_PANDA_OPERATORS = frozenset({"-", "=", "<", ">", "<=", ">=", "+", "*", "/"})
+
+
+def _names_expected(values: list[str], k: int) -> bool:
+    """Whether the word at ``k`` stands where object names are listed (``:objects``,
+    ``:constants``, an atom's arguments): the nearest keyword before it says."""
+    for i in range(k - 1, max(-1, k - 10_000), -1):
+        w = values[i]
+        if w[:1] == ":":
+            return w.lower() in (":objects", ":constants", ":init", ":goal", ":htn", ":types")
+        if w.lower() in ("increase", "decrease", "assign", "scale-up", "scale-down", "=", "<",
+                         ">", "<=", ">=", "+", "-", "*", "/"):
+            return False
+    return False
