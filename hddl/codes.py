@@ -52,6 +52,8 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H010", E, "duplicate part", "A declaration gives the same part twice (two ':parameters' in one action); the first one is used."),
     ("H011", E, "wrong kind of file", "A domain was asked for and a problem found, or the other way round."),
     ("H012", E, "not a definition", "The text does not start with '(define (domain NAME)', '(define (problem NAME)' or '(define (tasks NAME)'."),
+    # H017 (owner: issue 12 §8, recovery)
+    ("H017", E, "declaration without a name", "A ':task', ':action' or ':method' with no name after its keyword. Its body is still read and checked; a task or action is read under the one name its uses show (a name methods use that nothing declares, with as many arguments as its parameters), otherwise under 'unnamed-KIND-line-N', so no false 'not declared' or 'unused' finding follows."),
     ("H020", E, "plan syntax error", "A line of an IPC 2020 plan is not a primitive step, a 'root' line or a decomposition 'id task args -> method ids'."),
     ("H021", E, "plan has no '==>'", "The text has no '==>' line starting an IPC 2020 plan."),
     ("H022", W, "plan has no '<=='", "The plan ends without the closing '<==' line (PANDA omits it); the plan is read to the end of the text."),

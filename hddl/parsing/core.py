@@ -34,7 +34,7 @@ from ..source import UNSAFE, Source, Span, printable
 from . import fast
 from .driver import NoParse, driver_for
 from .lexer import MAX_SPELLING_WARNINGS, Block, Tok, TokenLexer, Tokens, panda_spellings, tokenize
-from .recovery import recover_declaration
+from .recovery import name_unnamed, recover_declaration
 from .transform import Builder, Section
 
 __all__ = ["Parsed", "grammar_text", "lark_parser", "parse_source"]
@@ -379,6 +379,8 @@ class _Reader:
     _tops: list[int] | None = None
     #: the H003 of each form closed where the next top-level form starts, by its start index
     left_open: dict[int, Diagnostic] = field(default_factory=dict)
+    #: declarations that had no name, read under a placeholder, with their H017 (recovery)
+    unnamed: list[tuple[Any, Diagnostic]] = field(default_factory=list)
 
     def span_of(self, k: int) -> Span:
         """The span of token ``k`` (the end of the text for ``k`` past the last token)."""
@@ -573,6 +575,8 @@ class _Reader:
             return None
         sections, end_index = self.read_forms(kind, head_end, head)
         node = _assemble(kind, name, head, sections, self)
+        if isinstance(node, A.Domain):
+            node = name_unnamed(node, self)
         end_offset = (
             self.tokens.starts[end_index] + 1 if end_index < n else len(self.source.text)
         )

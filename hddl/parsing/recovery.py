@@ -33,8 +33,10 @@ after the one repaired before (the same mistake seen again).
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
+from .. import ast as A
 from .. import codes
 from .driver import NoParse, driver_for
 from .lexer import Block, Tokens
@@ -42,7 +44,7 @@ from .lexer import Block, Tokens
 if TYPE_CHECKING:  # pragma: no cover
     from .core import _Reader
 
-__all__ = ["MAX_ROUNDS", "recover_declaration"]
+__all__ = ["MAX_ROUNDS", "UNNAMED", "name_unnamed", "recover_declaration"]
 
 #: a token of a repaired sequence: an original index, or (word, index it is inserted before)
 Item = int | tuple[str, int]
@@ -77,9 +79,12 @@ def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> An
     if j - i < 3 or v[i] != "(" or v[i + 1].lower() not in _FORMS:
         return None
     k = r.last_error
+    kind = v[i + 1].lower()
+    if kind in _DECLARATIONS and k == i + 2 and (v[k] == "(" or v[k][:1] == ":"):
+        return _unnamed(r, i, j, rule, close)
     # a declaration broken at its name has nothing to keep under it; a section (`:types`,
     # `:init`, ...) may be broken at its first element
-    first = i + 3 if v[i + 1].lower() in _DECLARATIONS else i + 2
+    first = i + 3 if kind in _DECLARATIONS else i + 2
     if not (first <= k < j):
         return None
     error = r.diagnostics[-1] if r.diagnostics else None
@@ -93,14 +98,110 @@ def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> An
     return None
 
 
+#: the word a declaration without a name is parsed under (see :func:`name_unnamed`)
+UNNAMED = "unnamed-{kind}-line-{line}"
+
+
+def _unnamed(r: _Reader, i: int, j: int, rule: str, close: int) -> Any:
+    """A declaration with no name (``(:action :parameters ...)``): its body parsed under the
+    placeholder :data:`UNNAMED` (each mistake in it reported as usual), the parser's message
+    replaced by one H017 where the name is missing.  :func:`name_unnamed` then gives it the
+    name its uses show, when only one fits."""
+    v = r.tokens.values
+    k = i + 2
+    kind = v[i + 1].lower()[1:]
+    # the name is missing right after the keyword (on its line, where a reader looks for it)
+    end = r.tokens.starts[i + 1] + len(v[i + 1])
+    at = r.source.span(end, end)
+    placeholder = UNNAMED.format(kind=kind, line=at.line)
+    error = r.diagnostics[-1] if r.diagnostics else None
+    start = _Attempt([i, i + 1, (placeholder, k), *range(k, j)], close)
+    result = None
+    for rounds, drop_groups in ((1, 0), (1, 1), (MAX_ROUNDS, 0), (MAX_ROUNDS, 2)):
+        mark = len(r.diagnostics)
+        result = _search(r, i, j, k, rule, close, None, drop_groups, rounds, start=start)
+        if result is not None:
+            break
+        del r.diagnostics[mark:]
+    if result is None:
+        return None
+    replacement = codes.make(
+        "H017",
+        f"the {kind} has no name: expected the {kind}'s name before '{v[k]}'",
+        at,
+        hint=f"write (:{kind} NAME {v[k]} ...)",
+        context=error.context if error is not None else None,
+    )
+    idx = next((n for n, d in enumerate(r.diagnostics) if d is error), -1)
+    if idx >= 0:
+        r.diagnostics[idx] = replacement
+    else:  # pragma: no cover - the parser reported the missing name before recovery
+        r.diagnostics.append(replacement)
+    r.unnamed.append((result, replacement))
+    return result
+
+
+def name_unnamed(domain: A.Domain, r: _Reader) -> A.Domain:
+    """The domain with each declaration that had no name named by its uses, when exactly one
+    name fits: a task by the one task name that methods decompose or use as a subtask, an action
+    by the one subtask name, that nothing declares, with the same number of arguments as its
+    parameters.  The H017 says which name it was read as; a method (nothing names it) and a
+    task or action with no such name keep the placeholder, so the body is still checked and
+    nothing else is reported because the declaration was dropped."""
+    if not r.unnamed:
+        return domain
+    declared = {t.name for t in domain.tasks} | {a.name for a in domain.actions}
+    uses: dict[str, set[int]] = {}
+    heads: set[str] = set()
+    for m in domain.methods:
+        uses.setdefault(m.task, set()).add(len(m.task_args))
+        heads.add(m.task)
+        for st in m.network.subtasks:
+            uses.setdefault(st.task, set()).add(len(st.args))
+    open_names = {n: a for n, a in uses.items() if n not in declared}
+    renamed: dict[int, str] = {}
+    for node, diag in r.unnamed:
+        if isinstance(node, A.Method):
+            continue
+        arity = len(node.parameters)
+        fits = sorted(n for n, a in open_names.items() if a == {arity}
+                      and (isinstance(node, A.Task) or n not in heads))
+        if len(fits) != 1 or fits[0] in renamed.values():
+            continue
+        renamed[id(node)] = fits[0]
+        what = "methods decompose or use" if isinstance(node, A.Task) else "methods use as a subtask"
+        idx = next((n for n, d in enumerate(r.diagnostics) if d is diag), -1)
+        if idx >= 0:
+            r.diagnostics[idx] = replace(
+                diag,
+                message=f"{diag.message}; read as '{fits[0]}', the one {'task' if isinstance(node, A.Task) else 'action'} "
+                f"with {arity} parameter(s) that {what} and nothing declares",
+                hint=f"write (:{'task' if isinstance(node, A.Task) else 'action'} {fits[0]} ...)",
+            )
+    if not renamed:
+        return domain
+
+    def rename(decls: tuple[Any, ...]) -> tuple[Any, ...]:
+        return tuple(replace(d, name=renamed[id(d)]) if id(d) in renamed else d for d in decls)
+
+    return replace(domain, tasks=rename(domain.tasks), actions=rename(domain.actions))
+
+
 def _search(r: _Reader, i: int, j: int, k: int, rule: str, close: int, error: Any,
-            drop_groups: int, rounds: int) -> Any:
-    current = _Attempt(list(range(i, j)), close)
-    _, at, expected = _parse(r, i, j, rule, current)
-    if at != k - i:
+            drop_groups: int, rounds: int, *, start: _Attempt | None = None) -> Any:
+    current = start or _Attempt(list(range(i, j)), close)
+    result, at, expected = _parse(r, i, j, rule, current)
+    if start is not None and at == -1:
+        return result
+    if start is None and at != k - i:
         return None  # pragma: no cover - the driver stops where Lark's driver stopped
+    if at < 0:
+        return None
     #: the attempts that got further, each stopping at a mistake of its own
     further: list[tuple[_Attempt, int]] = []
+    if start is not None:
+        # the placeholder's attempt stops at a mistake of the body, which nothing reported yet
+        further.append((current, _original(current, at)))
     for _ in range(rounds):
         best: tuple[int, int, _Attempt, set[str]] | None = None
         first = current.seq[at] == k
