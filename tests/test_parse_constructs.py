@@ -17,8 +17,9 @@ FIX = Path(__file__).parent / "fixtures" / "parse" / "constructs"
 def parse(name: str) -> A.Domain | A.Problem | A.TaskAnnotations:
     parsed = load(FIX / name)
     assert parsed.report.ok and not parsed.report.warnings, parsed.report.to_text()
-    assert parsed.node is not None
-    return parsed.node
+    node = parsed.node
+    assert isinstance(node, A.Domain | A.Problem | A.TaskAnnotations), node
+    return node
 
 
 def test_requirements() -> None:

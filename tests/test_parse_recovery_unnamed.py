@@ -5,10 +5,11 @@ the placeholder ``unnamed-KIND-line-N``."""
 
 from __future__ import annotations
 
+from test_parse_recovery import DOMAIN
+
 import hddl
 from hddl import ast as A
 from hddl.parsing import load
-from test_parse_recovery import DOMAIN
 
 
 def _edit(old: str, new: str) -> str:
@@ -25,8 +26,9 @@ def _findings(text: str) -> list[tuple[str, int, int, str]]:
     ]
 
 
-CLEAN = load(DOMAIN).node
-assert isinstance(CLEAN, A.Domain)
+_clean = load(DOMAIN).node
+assert isinstance(_clean, A.Domain)
+CLEAN: A.Domain = _clean
 
 
 def _domain(text: str) -> A.Domain:
