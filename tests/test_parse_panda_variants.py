@@ -110,6 +110,11 @@ VARIANTS: dict[str, tuple[str, Edit, str, str, str | None]] = {
     "mixed-case-variables-used-consistently": ("domain", sub("?from", "?From", every=True), "accept", "accept", None),
     # names and variables: a letter, then letters, digits, '-' and '_'
     "name-with-digits-dash-underscore": ("problem", sub("crate1", "crate_1-a2", every=True), "accept", "accept", None),
+    "name-with-a-bar": ("problem", sub("crate1", "crate|1", every=True), "accept", "accept", None),
+    "name-starting-with-an-underscore": ("problem", sub("crate1", "_crate1", every=True), "accept", "accept", None),
+    "name-of-underscores": ("problem", sub("crate1", "__", every=True), "reject", "warn", "__"),
+    "variable-with-a-bar": ("domain", sub("(:task deliver :parameters (?p - package", "(:task deliver :parameters (?p|1 - package"), "reject", "warn", "?p|1"),
+    "variable-starting-with-an-underscore": ("domain", sub("(:task deliver :parameters (?p - package", "(:task deliver :parameters (?_p - package"), "reject", "warn", "?_p"),
     "name-with-a-dot": ("problem", sub("crate1", "crate.1", every=True), "reject", "warn", "crate.1"),
     "name-starting-with-a-digit": ("problem", sub("market", "1market", every=True), "reject", "warn", "1market"),
     "number-as-an-object-name": ("problem", sub("market", "42", every=True), "reject", "warn", "42"),

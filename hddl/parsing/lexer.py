@@ -221,9 +221,11 @@ _FIXED = frozenset({"LPAR", "RPAR", "VAR", "NAME"})
 
 # ------------------------------------------------------------------------------ PANDA's spelling
 
-#: a name or a variable as PANDA's lexer reads it (and as the PDDL BNF defines ``<name>``): a
-#: letter, then letters, digits, '-' and '_' (ASCII only)
-_PANDA_NAME_RE = re.compile(r"\??[A-Za-z][A-Za-z0-9_-]*\Z")
+#: a variable as PANDA's lexer reads it (and as the PDDL BNF defines ``<name>``): '?', a letter,
+#: then letters, digits, '-' and '_' (ASCII only); a name may also hold '|' and start with '|'
+#: or '_' and a letter (found by running pandaPIparser: tests/test_parse_panda_variants.py)
+_PANDA_VAR_RE = re.compile(r"\?[A-Za-z][A-Za-z0-9_-]*\Z")
+_PANDA_NAME_RE = re.compile(r"(?:[A-Za-z|]|_[A-Za-z])[A-Za-z0-9_|-]*\Z")
 #: words PANDA reads only in lower case (our grammar reads every keyword in any case)
 _PANDA_LOWER = frozenset({"define", "domain", "problem", "and", "or", "not", "imply", "exists",
                           "forall", "when", "either"})
@@ -251,12 +253,12 @@ def panda_spellings(text: str, tokens: Tokens) -> list[tuple[int, str, str]]:
         why = ""
         if c == ":":
             low = v.lower()
-            if low != v and _PANDA_NAME_RE.match(low[1:]):
+            if low != v and _PANDA_VAR_RE.match("?" + low[1:]):
                 why = f"pandaPIparser reads keywords in lower case only: write '{low}'"
         elif v.lower() in _PANDA_LOWER and k and values[k - 1] == "(" and v != v.lower():
             why = f"pandaPIparser reads keywords in lower case only: write '{v.lower()}'"
         elif c == "?" or (c not in "-=<>+*/" and not _NUMBER_RE.match(v)):
-            if not _PANDA_NAME_RE.match(v) and v not in _PANDA_OPERATORS:
+            if not (_PANDA_VAR_RE if c == "?" else _PANDA_NAME_RE).match(v) and v not in _PANDA_OPERATORS:
                 what = "variable" if c == "?" else "name"
                 why = (f"pandaPIparser does not read '{v}' as a {what}: a {what} is "
                        f"{'? and ' if c == '?' else ''}a letter, then letters, digits, '-' and '_'")
