@@ -12,6 +12,9 @@ always:
 * ``warn`` — read, with one H047 warning located on the word PANDA rejects (a documented choice:
   docs/grammar.md, "PANDA's lexical rules");
 * ``reject`` — a located syntax error (H001 ...), as PANDA rejects it.
+
+A PANDA ``reject`` is an ``accept`` here only where it is not a lexical matter and the docs say
+why (the last variables of a parameter list left untyped, ``either`` types: PDDL reads both).
 """
 
 from __future__ import annotations
@@ -147,6 +150,9 @@ VARIANTS: dict[str, tuple[str, Edit, str, str, str | None]] = {
     "htn-ordered-tasks-keyword": ("problem", sub(":ordered-subtasks (and", ":ordered-tasks (and"), "accept", "accept", None),
     "subtask-without-an-id": ("domain", sub("(and (t1 (drive ?t ?from ?to)))", "(drive ?t ?from ?to)"), "accept", "accept", None),
     "unknown-requirement-flag": ("domain", sub(":equality)", ":equality :some-extension)"), "accept", "accept", None),
+    # not lexical, and read here as PDDL says (docs/grammar.md): PANDA rejects both
+    "untyped-last-parameter": ("domain", sub("(:task get-to :parameters (?t - truck ?l - location))", "(:task get-to :parameters (?t - truck ?l))"), "reject", "accept", None),
+    "either-as-an-object-type": ("problem", sub("truck1 - truck", "truck1 - (either truck)"), "reject", "accept", None),
     "blank-lines-everywhere": ("domain", lambda s: s.replace("\n", "\n\n\n"), "accept", "accept", None),
 }
 

@@ -1,10 +1,18 @@
-"""Keeping a declaration whose body has a syntax error, so one mistake gives one diagnostic.
+"""Keeping a declaration or section whose body has a syntax error, so one mistake gives one
+diagnostic.
 
-When a ``(:task``, ``(:action`` or ``(:method`` form does not parse, the error is reported (by
-:mod:`hddl.parsing.core`, unchanged) and the form is repaired on a copy of its tokens to keep
-the declaration — its name, parameters and every part that can be read — instead of dropping
-it, which made every use of the name a false "not declared" (H115, H116) and its methods or
-actions "unused" (H601, H602) beside the one real mistake.
+When a top-level form — a ``(:task``, ``(:action`` or ``(:method`` declaration, or a section
+such as ``(:types``, ``(:predicates``, ``(:objects``, ``(:init``, ``(:htn``, ``(:goal`` — does
+not parse, the error is reported (by :mod:`hddl.parsing.core`, unchanged) and the form is
+repaired on a copy of its tokens to keep it — a declaration's name, parameters and every part
+that can be read, a section's every element that can be read — instead of dropping it, which
+made every use of a declaration a false "not declared" (H115, H116) and its methods or actions
+"unused" (H601, H602), and every use of a section's predicates, types or objects "undeclared"
+(H114, H113, H118), beside the one real mistake.
+
+A declaration with no name (``(:action :parameters ...)``) is read under a placeholder name
+(:data:`UNNAMED`) with one H017 where the name is missing; :func:`name_unnamed` gives a task or
+action the one name its uses show.
 
 The repairs, tried in this order at the token where the parser stopped, the first that makes
 the whole form parse being kept:
@@ -14,9 +22,11 @@ the whole form parse being kept:
    both the parser's message and the form's "missing ')'" (H003); or a keyword inserted when
    it is the only one accepted there that makes the form parse (a method's ``:task``, a task's
    ``:parameters`` left out);
-2. the token left out (a stray word: ``banana``, an ``?x`` too many), or the word before it
-   (a keyword with nothing after it);
-3. the ``(`` left out with its ``)`` where a group is wrapped once too often (``((drop ?p))``);
+2. a variable where only a name fits read as that name (``(:objects ?t1 - truck)``); the token
+   left out (a stray word: ``banana``, an ``?x`` too many), or the word before it (a keyword
+   with nothing after it);
+3. the ``(`` left out with its ``)`` where a group is wrapped once too often (``((drop ?p))``),
+   or around plain names where a name fits (``(:types a (b) - t)``);
 4. the enclosing group left out: an element of a list (``(t1 t2)`` in an ordering) or, as a
    last resort, a whole part with its keyword (``:effect (or ...)``) — never the declaration.
 
