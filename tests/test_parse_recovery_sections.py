@@ -45,6 +45,13 @@ NUMERIC = """\
 """
 
 
+#: the domain with a constant, used in a method's precondition
+CONSTANTS = DOMAIN.replace("(:predicates", "(:constants home - location)\n  (:predicates", 1).replace(
+    ":precondition (at ?t ?l)\n", ":precondition (and (at ?t ?l) (not (at ?t home)))\n", 1)
+#: the problem with state constraints
+CONSTRAINED = PROBLEM.replace("(:goal (and (at p1 l2))))", "(:goal (and (at p1 l2)))\n  (:constraints (and (road l1 l2) (road l2 l1))))")
+
+
 def _findings(domain: str, problem: str | None = None) -> list[tuple[str, int, int, str]]:
     report = hddl.validate(domain, problem)
     return [
@@ -66,6 +73,8 @@ def _section(node: Any, field: str) -> Any:
 _CLEAN_DOMAIN = load(DOMAIN).node
 _CLEAN_PROBLEM = load(PROBLEM).node
 _CLEAN_NUMERIC = load(NUMERIC).node
+_CLEAN_CONSTANTS = load(CONSTANTS).node
+_CLEAN_CONSTRAINED = load(CONSTRAINED).node
 
 # name: (which file, old, new, expected (code, line, column, words), the field kept, how:
 # "same" = equal to the clean file's; a callable = a check of the recovered value)
@@ -135,6 +144,28 @@ CASES: dict[str, tuple[str, str, str, tuple[str, int, int, str], str, Any]] = {
         lambda h: h.network.subtasks == _CLEAN_PROBLEM.htn.network.subtasks  # type: ignore[union-attr]
         and h.network.ordering == (),
     ),
+    # before: 2 (the constants dropped: the use of 'home' "not an object or constant", H118)
+    "constants-variable-for-a-name": (
+        "constants", "(:constants home - location)", "(:constants ?home - location)",
+        ("H001", 4, 15, "unexpected variable '?home'; expected ')' or a constant name"),
+        "constants", "same",
+    ),
+    # before: 2; the type in parentheses is read as (either location)
+    "constants-type-in-parentheses": (
+        "constants", "(:constants home - location)", "(:constants home - (location))",
+        ("H001", 4, 23, "unexpected name 'location'; expected 'either'"), "constants",
+        lambda c: [(x.name, str(x.type)) for x in c] == [("home", "(either location)")],
+    ),
+    # before: 3 (the problem's domain dropped: "problem has no (:domain NAME)" and more)
+    "domain-stray-word": (
+        "problem", "(:domain minitransport)", "(:domain minitransport extra)",
+        ("H001", 1, 45, "unexpected name 'extra'"), "domain", "same",
+    ),
+    # before: 1, and the constraints lost
+    "problem-constraints-stray-variable": (
+        "constrained", "(road l1 l2) (road l2 l1))))", "(road l1 l2) ?x (road l2 l1))))",
+        ("H001", 7, 35, "unexpected variable '?x'"), "constraints", "same",
+    ),
     # before: 3 (the functions dropped: each use "function not declared", H120)
     "functions-stray-word": (
         "numeric", "(capacity ?c - car) - number", "(capacity ?c - car) banana - number",
@@ -146,10 +177,12 @@ CASES: dict[str, tuple[str, str, str, tuple[str, int, int, str], str, Any]] = {
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_one_mistake_in_a_section_is_one_finding(name: str) -> None:
     which, old, new, expected, field, how = CASES[name]
-    base = {"domain": DOMAIN, "problem": PROBLEM, "numeric": NUMERIC}[which]
-    clean = {"domain": _CLEAN_DOMAIN, "problem": _CLEAN_PROBLEM, "numeric": _CLEAN_NUMERIC}[which]
+    base = {"domain": DOMAIN, "problem": PROBLEM, "numeric": NUMERIC, "constants": CONSTANTS,
+            "constrained": CONSTRAINED}[which]
+    clean = {"domain": _CLEAN_DOMAIN, "problem": _CLEAN_PROBLEM, "numeric": _CLEAN_NUMERIC,
+             "constants": _CLEAN_CONSTANTS, "constrained": _CLEAN_CONSTRAINED}[which]
     text = _edit(base, old, new)
-    got = _findings(DOMAIN, text) if which == "problem" else _findings(text)
+    got = _findings(DOMAIN, text) if which in ("problem", "constrained") else _findings(text)
     code, line, column, words = expected
     assert [(c, ln, col) for c, ln, col, _ in got] == [(code, line, column)], got
     assert words in got[0][3], got[0][3]
@@ -161,7 +194,7 @@ def test_one_mistake_in_a_section_is_one_finding(name: str) -> None:
         assert how(recovered), recovered
     # every other part of the file is as written
     for other in ("requirements", "types", "constants", "predicates", "tasks", "methods",
-                  "actions", "objects", "init", "goal", "htn", "functions"):
+                  "actions", "objects", "init", "goal", "htn", "functions", "domain", "constraints"):
         if other != field and hasattr(clean, other):
             assert _section(node, other) == _section(clean, other), other
 
@@ -169,6 +202,8 @@ def test_one_mistake_in_a_section_is_one_finding(name: str) -> None:
 def test_the_clean_files_have_no_findings() -> None:
     assert _findings(DOMAIN, PROBLEM) == []
     assert _findings(NUMERIC) == []
+    assert _findings(CONSTANTS) == []
+    assert _findings(DOMAIN, CONSTRAINED) == []
 
 
 def test_a_section_broken_beyond_repair_is_dropped_with_its_error() -> None:

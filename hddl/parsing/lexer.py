@@ -237,57 +237,84 @@ def panda_spellings(text: str, tokens: Tokens) -> list[tuple[int, str, str]]:
     """What this file spells in a way pandaPIparser rejects though the grammar here reads it:
     ``(token index or -1, word, why)``, at most one per distinct word, in file order.
 
-    * a name or variable that is not a letter followed by letters, digits, '-' and '_'
-      (``1market``, ``crate.1``, ``?to.x``; numbers in numeric expressions excepted);
+    * a name or variable not of PANDA's characters (``1market``, ``crate.1``, ``?to.x``; see
+      :data:`_PANDA_NAME_RE`, :data:`_PANDA_VAR_RE`); numbers and operators excepted;
+    * a number declared as an object or constant (``(:objects 42 - location)``);
     * a keyword not in lower case (``:ACTION``, ``(AND``, ``DEFINE``);
     * a ``;`` comment with words in it on the last line and no newline after it (PANDA's
       comment rule needs one: the file is then a syntax error there; a bare ``;`` is fine).
+
+    Each distinct word is looked at once (a big file repeats a few thousand words millions of
+    times), so this costs a set of the words, not a pass in Python over every token.
     """
-    out: list[tuple[int, str, str]] = []
-    seen: set[str] = set()
     values = tokens.values
-    for k, v in enumerate(values):
-        if v in seen or v in ("(", ")"):
-            continue
+    flagged: dict[str, str] = {}
+    words = set(values)
+    numbers = False
+    for v in words:
         c = v[0]
-        why = ""
+        if c in "()":
+            continue
         if c == ":":
             low = v.lower()
             if low != v and _PANDA_VAR_RE.match("?" + low[1:]):
-                why = f"pandaPIparser reads keywords in lower case only: write '{low}'"
-        elif v.lower() in _PANDA_LOWER and k and values[k - 1] == "(" and v != v.lower():
-            why = f"pandaPIparser reads keywords in lower case only: write '{v.lower()}'"
-        elif c == "?" or (c not in "-=<>+*/" and not _NUMBER_RE.match(v)):
-            if not (_PANDA_VAR_RE if c == "?" else _PANDA_NAME_RE).match(v) and v not in _PANDA_OPERATORS:
-                what = "variable" if c == "?" else "name"
-                why = (f"pandaPIparser does not read '{v}' as a {what}: a {what} is "
-                       f"{'? and ' if c == '?' else ''}a letter, then letters, digits, '-' and '_'")
-        elif _NUMBER_RE.match(v) and k and values[k - 1] not in ("(",) and _names_expected(values, k):
-            why = f"pandaPIparser does not read the number '{v}' as a name: a name starts with a letter"
-        if why:
-            seen.add(v)
-            out.append((k, v, why))
+                flagged[v] = f"pandaPIparser reads keywords in lower case only: write '{low}'"
+        elif v.lower() in _PANDA_LOWER:
+            if v != v.lower() and _after_paren(values, v):
+                flagged[v] = f"pandaPIparser reads keywords in lower case only: write '{v.lower()}'"
+        elif c == "?":
+            if not _PANDA_VAR_RE.match(v):
+                flagged[v] = (f"pandaPIparser does not read '{v}' as a variable: a variable is '?', "
+                              "a letter, then letters, digits, '-' and '_'")
+        elif not _PANDA_NAME_RE.match(v) and v not in _PANDA_OPERATORS:
+            if _NUMBER_RE.match(v):
+                numbers = True
+            else:
+                flagged[v] = (f"pandaPIparser does not read '{v}' as a name: a name is a letter, "
+                              "then letters, digits, '-', '_' and '|'")
+    for k in _declared_objects(values, words) if numbers else ():
+        v = values[k]
+        if _NUMBER_RE.match(v) and v not in flagged:
+            flagged[v] = f"pandaPIparser does not read the number '{v}' as a name: a name starts with a letter"
+    found = [(values.index(v), v, why) for v, why in flagged.items()]
+    found.sort()
     if tokens.comments:
         offset, comment = tokens.comments[-1]
         # (PANDA takes a last line of only ';' and blanks, not one with a word after them)
         if offset + len(comment) == len(text) and comment.lstrip(";").strip() \
                 and (not values or tokens.starts[-1] < offset):
-            out.append((-1, comment, "pandaPIparser needs a newline after a comment on the last "
-                        "line (without one the file is a syntax error there)"))
-    return out
+            found.append((-1, comment, "pandaPIparser needs a newline after a comment on the last "
+                          "line (without one the file is a syntax error there)"))
+    return found
 
 
 _PANDA_OPERATORS = frozenset({"-", "=", "<", ">", "<=", ">=", "+", "*", "/"})
 
 
-def _names_expected(values: list[str], k: int) -> bool:
-    """Whether the word at ``k`` stands where object names are listed (``:objects``,
-    ``:constants``, an atom's arguments): the nearest keyword before it says."""
-    for i in range(k - 1, max(-1, k - 10_000), -1):
-        w = values[i]
-        if w[:1] == ":":
-            return w.lower() in (":objects", ":constants", ":init", ":goal", ":htn", ":types")
-        if w.lower() in ("increase", "decrease", "assign", "scale-up", "scale-down", "=", "<",
-                         ">", "<=", ">=", "+", "-", "*", "/"):
+def _after_paren(values: list[str], word: str) -> bool:
+    """Whether ``word`` follows a '(' somewhere (where a keyword stands)."""
+    k = values.index(word)
+    while True:
+        if k and values[k - 1] == "(":
+            return True
+        try:
+            k = values.index(word, k + 1)
+        except ValueError:
             return False
-    return False
+
+
+def _declared_objects(values: list[str], words: set[str]) -> list[int]:
+    """The indices of the words of the ``(:objects ...)`` and ``(:constants ...)`` lists."""
+    out: list[int] = []
+    for key in (w for w in words if w.lower() in (":objects", ":constants")):
+        k = -1
+        while True:
+            try:
+                k = values.index(key, k + 1)
+            except ValueError:
+                break
+            m = k + 1
+            while m < len(values) and values[m] not in ("(", ")"):
+                out.append(m)
+                m += 1
+    return out

@@ -290,11 +290,12 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
     if a.close > 0 and isinstance(x, int):
         out.append(_Attempt([*seq[:at], (")", x), *seq[at:]], a.close - 1, first))
     if isinstance(x, int):
-        # a keyword left out (a method's `:task`, a task's `:parameters`): inserted where the
-        # parser accepts keywords, each tried (the search keeps one only if it alone fits)
+        # a keyword left out (a method's `:task`, a task's `:parameters`, the `either` of a
+        # type in parentheses): inserted where the parser accepts keywords, each tried (the
+        # search keeps one only if it alone fits)
         words = r.lark.parser.lexer.colon_keywords
         for name in sorted(expected):
-            word = words.get(name)
+            word = words.get(name) or ("either" if name == "EITHER" else None)
             if word is not None:
                 out.append(_Attempt([*seq[:at], (word, x), *seq[at:]], a.close, keyword=True))
     if isinstance(x, int) and here[:1] == "?" and len(here) > 1 and "NAME" in expected \
