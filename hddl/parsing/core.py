@@ -531,6 +531,8 @@ class _Reader:
         words = sorted(dict.fromkeys(words), key=lambda w: (w.startswith("a") or w.startswith("the"), w))
         if len(words) > 6:
             words = [*words[:6], "..."]
+        if not words:  # only the end: the form was complete before this token
+            return "the end of the form"
         if len(words) == 1:
             return words[0]
         return ", ".join(words[:-1]) + " or " + words[-1]
@@ -672,6 +674,17 @@ class _Reader:
                         hint="the ')' before it closes (define ...); remove the rest or an extra ')'",
                     )
                 return forms, end_index
+            if forms and forms[-1][1] == i and not forms[-1][2] and forms[-1][0] not in self.too_deep \
+                    and not (v == "(" and i + 1 < n and values[i + 1][:1] == ":"):
+                # what follows a form is no form and ends with a ')' too many: an extra ')'
+                # closed the form early; the rest up to its real end is read with it, and
+                # recovery leaves the extra ')' out (one H004), instead of one error per word
+                # or atom after it (6,279 on a 4 MB problem)
+                q = self.stray_end(i)
+                if q is not None:
+                    forms[-1] = (forms[-1][0], q, 0)
+                    i = q
+                    continue
             if v != "(":
                 self.add(
                     "H001",
@@ -732,6 +745,25 @@ class _Reader:
             self.span_of(n),
         )
         return forms, n
+
+    def stray_end(self, i: int) -> int | None:
+        """The index after the ')' that closes the form the tokens from ``i`` belong to (they
+        follow a form that an extra ')' closed early); None when they end balanced before a
+        top-level form or the end of the text (then they are stray words between forms)."""
+        values = self.tokens.values
+        n = len(values)
+        depth = 0
+        for k in range(i, n):
+            w = values[k]
+            if w == "(":
+                if depth == 0 and k + 1 < n and values[k + 1][:1] == ":":
+                    return None
+                depth += 1
+            elif w == ")":
+                depth -= 1
+                if depth < 0:
+                    return k + 1
+        return None
 
     def form_words(self, i: int, j: int) -> str:
         v = self.tokens.values

@@ -72,15 +72,17 @@ class _Attempt:
     """A repaired token sequence: original token indices, ``(word, k)`` for a word inserted
     before token ``k``; and how many synthetic ')' still close the form."""
 
-    __slots__ = ("close", "inserted_at_error", "keyword", "seq")
+    __slots__ = ("close", "extra_close", "inserted_at_error", "keyword", "seq")
 
     def __init__(self, seq: list[Item], close: int, inserted_at_error: bool = False, *,
-                 keyword: bool = False) -> None:
+                 keyword: bool = False, extra_close: int = -1) -> None:
         self.seq = seq
         self.close = close
         self.inserted_at_error = inserted_at_error
         #: a keyword was inserted (kept only when no other keyword fits there)
         self.keyword = keyword
+        #: the original index of a ')' left out that closed the form early (-1: none)
+        self.extra_close = extra_close
 
 
 def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> Any:
@@ -214,15 +216,16 @@ def _search(r: _Reader, i: int, j: int, k: int, rule: str, close: int, error: An
         further.append((current, _original(current, at)))
     for _ in range(rounds):
         best: tuple[int, int, _Attempt, set[str]] | None = None
-        first = current.seq[at] == k
+        first = at < len(current.seq) and current.seq[at] == k
         candidates = _repairs(r, current, at, expected, first=first, drop_groups=drop_groups)
-        fitting = [c for c in candidates if c.keyword and _parse(r, i, j, rule, c)[1] == -1]
+        fitting = [c for c in candidates if c.keyword and _fits(r, i, j, rule, c)]
         for candidate in candidates:
             if candidate.keyword and (len(fitting) != 1 or candidate is not fitting[0]):
                 continue  # no keyword, or several would fit: which was meant is not known
             result, stop, accepts = _parse(r, i, j, rule, candidate)
             if stop == -1:
                 _report(r, i, k, error, candidate)
+                _report_extra(r, i, error, candidate)
                 last = k
                 for a, where in further:
                     # an error right after the one repaired before is that mistake again
@@ -241,6 +244,14 @@ def _search(r: _Reader, i: int, j: int, k: int, rule: str, close: int, error: An
         reach, at, current, expected = best
         further.append((current, reach))
     return None
+
+
+def _fits(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> bool:
+    """Whether attempt ``a`` parses (what its callbacks report is not kept: only a test)."""
+    mark = len(r.diagnostics)
+    ok = _parse(r, i, j, rule, a)[1] == -1
+    del r.diagnostics[mark:]
+    return ok
 
 
 def _report_next(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> None:
@@ -304,6 +315,10 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
         out.append(_Attempt([*seq[:at], (here[1:], x), *seq[at + 1 :]], a.close))
     if here not in ("(", ")"):
         out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close))
+    if at > 2 and isinstance(seq[at - 1], int) and _value(v, seq[at - 1]) == ")" \
+            and _depth_at(v, seq, at) == 0:
+        # the form was closed before here: the ')' that closed it is one too many
+        out.append(_Attempt(seq[: at - 1] + seq[at:], a.close, extra_close=seq[at - 1]))  # type: ignore[arg-type]
     if at > 3 and _value(v, seq[at - 1]) not in ("(", ")"):
         # the word before it (a keyword with nothing after it: `:effect )`)
         out.append(_Attempt(seq[: at - 1] + seq[at:], a.close))
@@ -419,6 +434,25 @@ def _tokens(r: _Reader, a: _Attempt) -> Tokens:
             values.append(x[0])
             offsets.append(starts[x[1]])
     return Tokens(values, offsets, [])
+
+
+def _report_extra(r: _Reader, i: int, error: Any, a: _Attempt) -> None:
+    """One H004 for a ')' that closed the form early: it replaces the parser's message about
+    the token after it."""
+    idx = next((n for n, d in enumerate(r.diagnostics) if d is error), -1)
+    if a.extra_close < 0 or idx < 0:
+        return
+    v = r.tokens.values
+    opened = r.span_of(i)
+    what = f"({v[i + 1]}" + (f" {v[i + 2]}" if v[i + 1].lower() in _DECLARATIONS else "")
+    r.diagnostics[idx] = codes.make(
+        "H004",
+        f"extra ')': it closes {what} opened at line {opened.line}, column {opened.column}, "
+        f"before the rest of it",
+        r.span_of(a.extra_close),
+        hint="remove this ')' (or add the '(' it was meant to close)",
+        context=error.context,
+    )
 
 
 def _report(r: _Reader, i: int, k: int, error: Any, a: _Attempt) -> None:
