@@ -212,3 +212,24 @@ def test_a_section_broken_beyond_repair_is_dropped_with_its_error() -> None:
     assert parsed.report.errors
     node = parsed.node
     assert isinstance(node, A.Problem) and node.objects == _CLEAN_PROBLEM.objects  # type: ignore[union-attr]
+
+
+def test_an_extra_paren_closing_a_section_early_is_one_finding() -> None:
+    # before: one "unexpected ... between top-level forms" per atom after it (6,279 on the
+    # IPC Minecraft problem with one '(' deleted); now one H004 and every fact kept
+    facts = " ".join(f"(road l{k} l{k + 1})" for k in range(2000))
+    big = _edit(PROBLEM, "(road l1 l2) (road l2 l1))", f"(road l1 l2) (road l2 l1)) {facts})")
+    clean = load(_edit(PROBLEM, "(road l1 l2) (road l2 l1))", f"(road l1 l2) (road l2 l1) {facts})")).node
+    parsed = load(big)
+    assert [(d.code, d.span.line if d.span else 0) for d in parsed.report] == [("H004", 5)], parsed.report.to_text()
+    assert "extra ')': it closes (:init opened at line 5" in parsed.report.diagnostics[0].message
+    assert parsed.node.init == clean.init  # type: ignore[union-attr]
+
+
+def test_an_extra_paren_closing_the_predicates_early_is_one_finding() -> None:
+    text = _edit(DOMAIN, "(at ?x - locatable ?l - location)", "(at ?x - locatable ?l - location))")
+    got = _findings(text)
+    # before: 2 ("unexpected '(' between top-level forms" for the next predicate, then every
+    # use of 'in' and 'road' "not declared", H114)
+    assert [(c, ln, col) for c, ln, col, _ in got] == [("H004", 5, 38)], got
+    assert load(text).node.predicates == _CLEAN_DOMAIN.predicates  # type: ignore[union-attr]
