@@ -233,3 +233,12 @@ def test_an_extra_paren_closing_the_predicates_early_is_one_finding() -> None:
     # use of 'in' and 'road' "not declared", H114)
     assert [(c, ln, col) for c, ln, col, _ in got] == [("H004", 5, 38)], got
     assert load(text).node.predicates == _CLEAN_DOMAIN.predicates  # type: ignore[union-attr]
+
+
+def test_a_paren_too_many_in_a_section_is_one_finding() -> None:
+    # before: 2 (the parser's "unexpected '('" and "missing ')' to close (:objects") and every
+    # object after it lost (H118 for each use)
+    text = _edit(PROBLEM, "l2 - location t1 - truck", "l2 - location (t1 - truck")
+    got = _findings(DOMAIN, text)
+    assert [(c, ln, col) for c, ln, col, _ in got] == [("H001", 3, 30)], got
+    assert load(text).node.objects == _CLEAN_PROBLEM.objects  # type: ignore[union-attr]

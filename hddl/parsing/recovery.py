@@ -72,10 +72,10 @@ class _Attempt:
     """A repaired token sequence: original token indices, ``(word, k)`` for a word inserted
     before token ``k``; and how many synthetic ')' still close the form."""
 
-    __slots__ = ("close", "extra_close", "inserted_at_error", "keyword", "seq")
+    __slots__ = ("close", "extra_close", "extra_open", "inserted_at_error", "keyword", "seq")
 
     def __init__(self, seq: list[Item], close: int, inserted_at_error: bool = False, *,
-                 keyword: bool = False, extra_close: int = -1) -> None:
+                 keyword: bool = False, extra_close: int = -1, extra_open: int = -1) -> None:
         self.seq = seq
         self.close = close
         self.inserted_at_error = inserted_at_error
@@ -83,6 +83,8 @@ class _Attempt:
         self.keyword = keyword
         #: the original index of a ')' left out that closed the form early (-1: none)
         self.extra_close = extra_close
+        #: the original index of a '(' left out that was never closed (-1: none)
+        self.extra_open = extra_open
 
 
 def recover_declaration(r: _Reader, i: int, j: int, rule: str, close: int) -> Any:
@@ -315,9 +317,14 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
         out.append(_Attempt([*seq[:at], (here[1:], x), *seq[at + 1 :]], a.close))
     if here not in ("(", ")"):
         out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close))
+    if here == "(" and a.close > 0 and isinstance(x, int):
+        # a '(' too many where the form is short of a ')': the '(' is the mistake (one H001,
+        # and no "missing ')'" beside it once it is left out)
+        out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close - 1, extra_open=x))
     if at > 2 and isinstance(seq[at - 1], int) and _value(v, seq[at - 1]) == ")" \
-            and _depth_at(v, seq, at) == 0:
-        # the form was closed before here: the ')' that closed it is one too many
+            and (_depth_at(v, seq, at) == 0 or _surplus(v, seq) > 0):
+        # the form was closed before here, or it holds a ')' too many (it was read on past an
+        # early close): the ')' just before is the one too many
         out.append(_Attempt(seq[: at - 1] + seq[at:], a.close, extra_close=seq[at - 1]))  # type: ignore[arg-type]
     if at > 3 and _value(v, seq[at - 1]) not in ("(", ")"):
         # the word before it (a keyword with nothing after it: `:effect )`)
@@ -353,6 +360,12 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
                     lo = g - 1  # the whole part: its keyword too
             out.append(_Attempt(seq[:lo] + seq[m + 1 :], a.close))
     return out
+
+
+def _surplus(v: list[str], seq: list[Item]) -> int:
+    """How many more ')' than '(' the sequence holds."""
+    words = [_value(v, x) for x in seq]
+    return words.count(")") - words.count("(")
 
 
 def _match(v: list[str], seq: list[Item], p: int) -> int | None:
@@ -440,6 +453,13 @@ def _report_extra(r: _Reader, i: int, error: Any, a: _Attempt) -> None:
     """One H004 for a ')' that closed the form early: it replaces the parser's message about
     the token after it."""
     idx = next((n for n, d in enumerate(r.diagnostics) if d is error), -1)
+    if a.extra_open >= 0 and idx >= 0 and error.span == r.span_of(a.extra_open):
+        # the parser's "unexpected '('" is the one finding; the form's H003 goes when no
+        # other ')' is missing
+        scan = r.left_open.get(i)
+        if a.close == 0 and scan is not None:
+            r.diagnostics[:] = [d for d in r.diagnostics if d is not scan]
+        return
     if a.extra_close < 0 or idx < 0:
         return
     v = r.tokens.values
