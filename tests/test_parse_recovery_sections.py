@@ -242,3 +242,24 @@ def test_a_paren_too_many_in_a_section_is_one_finding() -> None:
     got = _findings(DOMAIN, text)
     assert [(c, ln, col) for c, ln, col, _ in got] == [("H001", 3, 30)], got
     assert load(text).node.objects == _CLEAN_PROBLEM.objects  # type: ignore[union-attr]
+
+
+def test_every_one_token_mistake_in_a_problem_gives_few_syntax_findings() -> None:
+    """Every word or parenthesis of the problem deleted, or a stray token inserted before it:
+    never more than 4 syntax findings, and 1 for most (before the sections were repaired: up
+    to 13, one for 372 of 664)."""
+    import re
+
+    toks = re.findall(r"[()]|[^\s()]+", PROBLEM)
+    counts: list[int] = []
+    for at in range(len(toks)):
+        for what in ("delete", "banana", "(", ")", "?z", ":effect", "and", "-"):
+            edited = list(toks)
+            if what == "delete":
+                del edited[at]
+            else:
+                edited.insert(at, what)
+            report = load(" ".join(edited)).report
+            counts.append(sum(1 for d in report if d.code < "H100" and d.severity is not hddl.Severity.INFO))
+    assert max(counts) <= 4, max(counts)
+    assert counts.count(1) >= 480, counts.count(1)
