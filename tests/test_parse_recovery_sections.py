@@ -246,7 +246,7 @@ def test_a_paren_too_many_in_a_section_is_one_finding() -> None:
 
 def test_every_one_token_mistake_in_a_problem_gives_few_syntax_findings() -> None:
     """Every word or parenthesis of the problem deleted, or a stray token inserted before it:
-    never more than 4 syntax findings, and 1 for most (before the sections were repaired: up
+    never more than 4 syntax findings, and 1 for most (488 of 664; before the sections were repaired: up
     to 13, one for 372 of 664)."""
     import re
 
@@ -262,4 +262,21 @@ def test_every_one_token_mistake_in_a_problem_gives_few_syntax_findings() -> Non
             report = load(" ".join(edited)).report
             counts.append(sum(1 for d in report if d.code < "H100" and d.severity is not hddl.Severity.INFO))
     assert max(counts) <= 4, max(counts)
-    assert counts.count(1) >= 480, counts.count(1)
+    assert counts.count(1) >= 485, counts.count(1)
+
+
+def test_an_extra_paren_inside_an_action_is_one_finding() -> None:
+    # before: 2 (a syntax error at the atom after it, and "extra ')': it closes (define ...)")
+    text = _edit(DOMAIN, "(and (not (at ?p ?l)) (in ?p ?t)))", "(and (not (at ?p ?l))) (in ?p ?t)))")
+    got = _findings(text)
+    assert [(c, ln, col) for c, ln, col, _ in got] == [("H004", 43, 34)], got
+    assert "extra ')': it closes (:action pick-up opened at line 40" in got[0][3]
+    assert load(text).node.actions == _CLEAN_DOMAIN.actions  # type: ignore[union-attr]
+
+
+def test_an_extra_paren_after_a_form_is_one_finding_on_it() -> None:
+    text = _edit(PROBLEM, "  (:goal", "  ) (:goal")
+    got = _findings(DOMAIN, text)
+    assert [(c, ln, col) for c, ln, col, _ in got] == [("H004", 6, 3)], got
+    assert "extra ')' after the end of (:init opened at line 5" in got[0][3]
+    assert load(text).node == _CLEAN_PROBLEM

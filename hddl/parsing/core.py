@@ -652,6 +652,15 @@ class _Reader:
             v = values[i]
             if v == ")":
                 if i + 2 < n and values[i + 1] == "(" and values[i + 2].lower() in top:
+                    if forms and forms[-1][1] == i and not forms[-1][2] and self._depth \
+                            and self._depth[-1] < 0 and forms[-1][0] not in self.too_deep:
+                        # the file has a ')' too many and it shows right after this form: read
+                        # it with the form, whose recovery finds where it is one too many
+                        # (`(not (p ?x))) (q ?x))`: one H004 there, not a syntax error at
+                        # `(q` and "extra ')' closes (define ...)" beside it)
+                        forms[-1] = (forms[-1][0], i + 1, 0)
+                        i += 1
+                        continue
                     # either an extra ')' or forms written after the end: decided at the end
                     if early_close is None:
                         early_close = i

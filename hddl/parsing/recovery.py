@@ -321,6 +321,9 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
         # a '(' too many where the form is short of a ')': the '(' is the mistake (one H001,
         # and no "missing ')'" beside it once it is left out)
         out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close - 1, extra_open=x))
+    if here == ")" and isinstance(x, int) and _depth_at(v, seq, at) == 0:
+        # a ')' after the form's end (read with it because the file has one too many)
+        out.append(_Attempt(seq[:at] + seq[at + 1 :], a.close, extra_close=x))
     if at > 2 and isinstance(seq[at - 1], int) and _value(v, seq[at - 1]) == ")" \
             and (_depth_at(v, seq, at) == 0 or _surplus(v, seq) > 0):
         # the form was closed before here, or it holds a ')' too many (it was read on past an
@@ -465,8 +468,11 @@ def _report_extra(r: _Reader, i: int, error: Any, a: _Attempt) -> None:
     v = r.tokens.values
     opened = r.span_of(i)
     what = f"({v[i + 1]}" + (f" {v[i + 2]}" if v[i + 1].lower() in _DECLARATIONS else "")
+    after = all(not isinstance(y, int) or y < a.extra_close for y in a.seq)
     r.diagnostics[idx] = codes.make(
         "H004",
+        f"extra ')' after the end of {what} opened at line {opened.line}, column {opened.column}"
+        if after else
         f"extra ')': it closes {what} opened at line {opened.line}, column {opened.column}, "
         f"before the rest of it",
         r.span_of(a.extra_close),
