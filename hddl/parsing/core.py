@@ -33,8 +33,8 @@ from ..runtime import paused_gc
 from ..source import UNSAFE, Source, Span, printable
 from . import fast
 from .driver import NoParse, driver_for
-from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
-from .recovery import recover_declaration
+from .lexer import MAX_SPELLING_WARNINGS, Block, Tok, TokenLexer, Tokens, panda_spellings, tokenize
+from .recovery import name_unnamed, recover_declaration
 from .transform import Builder, Section
 
 __all__ = ["Parsed", "grammar_text", "lark_parser", "parse_source"]
@@ -379,6 +379,8 @@ class _Reader:
     _tops: list[int] | None = None
     #: the H003 of each form closed where the next top-level form starts, by its start index
     left_open: dict[int, Diagnostic] = field(default_factory=dict)
+    #: declarations that had no name, read under a placeholder, with their H017 (recovery)
+    unnamed: list[tuple[Any, Diagnostic]] = field(default_factory=list)
 
     def span_of(self, k: int) -> Span:
         """The span of token ``k`` (the end of the text for ``k`` past the last token)."""
@@ -529,6 +531,8 @@ class _Reader:
         words = sorted(dict.fromkeys(words), key=lambda w: (w.startswith("a") or w.startswith("the"), w))
         if len(words) > 6:
             words = [*words[:6], "..."]
+        if not words:  # only the end: the form was complete before this token
+            return "the end of the form"
         if len(words) == 1:
             return words[0]
         return ", ".join(words[:-1]) + " or " + words[-1]
@@ -537,7 +541,8 @@ class _Reader:
         v = self.tokens.values
         for i in range(min(k, len(v)) - 1, block.lo - 1, -1):
             role = _NAME_ROLE.get(v[i].lower())
-            if role is not None:
+            # a '-' makes the next name a type, not the names after that type
+            if role is not None and (v[i] != "-" or i == k - 1):
                 return role
         return "a name"
 
@@ -572,6 +577,8 @@ class _Reader:
             return None
         sections, end_index = self.read_forms(kind, head_end, head)
         node = _assemble(kind, name, head, sections, self)
+        if isinstance(node, A.Domain):
+            node = name_unnamed(node, self)
         end_offset = (
             self.tokens.starts[end_index] + 1 if end_index < n else len(self.source.text)
         )
@@ -645,6 +652,15 @@ class _Reader:
             v = values[i]
             if v == ")":
                 if i + 2 < n and values[i + 1] == "(" and values[i + 2].lower() in top:
+                    if forms and forms[-1][1] == i and not forms[-1][2] and self._depth \
+                            and self._depth[-1] < 0 and forms[-1][0] not in self.too_deep:
+                        # the file has a ')' too many and it shows right after this form: read
+                        # it with the form, whose recovery finds where it is one too many
+                        # (`(not (p ?x))) (q ?x))`: one H004 there, not a syntax error at
+                        # `(q` and "extra ')' closes (define ...)" beside it)
+                        forms[-1] = (forms[-1][0], i + 1, 0)
+                        i += 1
+                        continue
                     # either an extra ')' or forms written after the end: decided at the end
                     if early_close is None:
                         early_close = i
@@ -667,6 +683,17 @@ class _Reader:
                         hint="the ')' before it closes (define ...); remove the rest or an extra ')'",
                     )
                 return forms, end_index
+            if forms and forms[-1][1] == i and not forms[-1][2] and forms[-1][0] not in self.too_deep \
+                    and not (v == "(" and i + 1 < n and values[i + 1][:1] == ":"):
+                # what follows a form is no form and ends with a ')' too many: an extra ')'
+                # closed the form early; the rest up to its real end is read with it, and
+                # recovery leaves the extra ')' out (one H004), instead of one error per word
+                # or atom after it (6,279 on a 4 MB problem)
+                q = self.stray_end(i)
+                if q is not None:
+                    forms[-1] = (forms[-1][0], q, 0)
+                    i = q
+                    continue
             if v != "(":
                 self.add(
                     "H001",
@@ -727,6 +754,25 @@ class _Reader:
             self.span_of(n),
         )
         return forms, n
+
+    def stray_end(self, i: int) -> int | None:
+        """The index after the ')' that closes the form the tokens from ``i`` belong to (they
+        follow a form that an extra ')' closed early); None when they end balanced before a
+        top-level form or the end of the text (then they are stray words between forms)."""
+        values = self.tokens.values
+        n = len(values)
+        depth = 0
+        for k in range(i, n):
+            w = values[k]
+            if w == "(":
+                if depth == 0 and k + 1 < n and values[k + 1][:1] == ":":
+                    return None
+                depth += 1
+            elif w == ")":
+                depth -= 1
+                if depth < 0:
+                    return k + 1
+        return None
 
     def form_words(self, i: int, j: int) -> str:
         v = self.tokens.values
@@ -1088,6 +1134,8 @@ def parse_source(
             builder.begin(source, diagnostics)
             reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast, use_whole, use_driver)
             node = reader.read(kind)
+        if node is not None:  # (not on text that is no definition at all: a model's prose)
+            diagnostics.extend(_spelling_findings(source, tokens))
         if len(tokens.values) >= _BIG_INPUT and gc.isenabled() is False:
             # The AST of a big file is millions of young objects with no cycles: once the
             # collector is back on, its first young-generation pass (and the next ones, as
@@ -1131,6 +1179,34 @@ def _encoding_errors(source: Source) -> list[Diagnostic]:
                 source.span(offset, offset + 1),
             )
         )
+    return out
+
+
+def _spelling_findings(source: Source, tokens: Tokens) -> list[Diagnostic]:
+    """H047 for what pandaPIparser rejects though this grammar reads it (see
+    :func:`~hddl.parsing.lexer.panda_spellings`), the first of each word; H001 for a '?' with
+    no name after it, which neither reads as a variable."""
+    out: list[Diagnostic] = []
+    warned = 0
+    found = panda_spellings(source.text, tokens)
+    for k, word, why in found:
+        if k < 0:
+            offset = tokens.comments[-1][0]
+            span = source.span(offset, offset + len(word))
+        else:
+            span = source.span(tokens.starts[k], tokens.starts[k] + len(word))
+        if word == "?":
+            out.append(codes.make("H001", "a variable needs a name after '?'", span,
+                                  hint="write ?x, ?from, ...: '?' and a letter, then letters, digits, '-' and '_'"))
+            continue
+        warned += 1
+        if warned <= MAX_SPELLING_WARNINGS:
+            out.append(codes.make("H047", f"'{printable(word)}': {why}", span,
+                                  hint="hddl reads it; spell it as PANDA does so the planner reads it too"))
+    if warned > MAX_SPELLING_WARNINGS:
+        out.append(codes.make(
+            "H047", f"{warned - MAX_SPELLING_WARNINGS} more word(s) that pandaPIparser rejects after this point",
+            out[-1].span))
     return out
 
 
