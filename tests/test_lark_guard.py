@@ -11,6 +11,7 @@ import pytest
 
 import hddl
 from hddl.parsing import core
+from hddl.parsing import lark_build as lp
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = sorted((ROOT / "examples").rglob("*.hddl")) + sorted((ROOT / "examples").rglob("*.pddl"))
@@ -18,21 +19,21 @@ SAMPLES = sorted((ROOT / "examples").rglob("*.hddl")) + sorted((ROOT / "examples
 
 def test_lark_internals_are_what_the_tuning_relies_on() -> None:
     lark, _ = core.build_parser(tune=False)
-    version = core.lark_version()
-    problems = core.tuning_problems(lark)
-    if version in core.TUNED_LARK:
+    version = lp.lark_version()
+    problems = lp.tuning_problems(lark)
+    if version in lp.TUNED_LARK:
         assert not problems, (
-            f"Lark {version} is listed in hddl.parsing.core.TUNED_LARK but its internals changed: "
+            f"Lark {version} is listed in hddl.parsing.lark_build.TUNED_LARK but its internals changed: "
             + "; ".join(problems)
         )
     elif problems:
         pytest.fail(
-            f"Lark {version[0]}.{version[1]} changed what hddl.parsing.core._tune relies on, so the "
+            f"Lark {version[0]}.{version[1]} changed what hddl.parsing.lark_build.tune relies on, so the "
             f"parser runs untuned (correct, slower): " + "; ".join(problems)
         )
     else:
         warnings.warn(
-            f"Lark {version[0]}.{version[1]} is not in hddl.parsing.core.TUNED_LARK, so the parser "
+            f"Lark {version[0]}.{version[1]} is not in hddl.parsing.lark_build.TUNED_LARK, so the parser "
             "runs untuned; its internals look the same: add it there after the suite passes",
             stacklevel=1,
         )
@@ -40,17 +41,17 @@ def test_lark_internals_are_what_the_tuning_relies_on() -> None:
 
 def test_tuning_is_applied_only_where_it_was_checked(monkeypatch: pytest.MonkeyPatch) -> None:
     lark, _ = core.build_parser(tune=False)
-    monkeypatch.setattr(core, "TUNED_LARK", ((0, 1),))
-    assert core._tune(lark) is False
-    monkeypatch.setattr(core, "TUNED_LARK", (core.lark_version(),))
-    assert core._tune(lark) is (not core.tuning_problems(core.build_parser(tune=False)[0]))
+    monkeypatch.setattr(lp, "TUNED_LARK", ((0, 1),))
+    assert lp.tune(lark) is False
+    monkeypatch.setattr(lp, "TUNED_LARK", (lp.lark_version(),))
+    assert lp.tune(lark) is (not lp.tuning_problems(core.build_parser(tune=False)[0]))
 
 
 def test_plain_parser_gives_the_same_results(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every file under examples/, as written and with a syntax error: the same nodes and the
     same diagnostics from the tuned and the plain parser."""
-    tuned_parser = core.lark_parser()
-    plain_parser = core.build_parser(tune=False)
+    tuned_parser = core.parser()
+    plain_parser = core.Parser.from_lark(*core.build_parser(tune=False))
     assert SAMPLES
     for path in SAMPLES:
         text = path.read_text(encoding="utf-8")

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 import hddl
-from hddl.parsing import cache, core
+from hddl.parsing import cache, core, lark_build
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = sorted((ROOT / "examples").rglob("*.hddl"))[:6]
@@ -23,8 +24,8 @@ def xdg(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return tmp_path / "xdg" / "hddl"
 
 
-def _results(parser: tuple[object, object], monkeypatch: pytest.MonkeyPatch) -> list[object]:
-    monkeypatch.setattr(core, "_PARSER", parser)
+def _results(parser: tuple[Any, Any], monkeypatch: pytest.MonkeyPatch) -> list[object]:
+    monkeypatch.setattr(core, "_PARSER", core.Parser.from_lark(*parser))
     out: list[object] = []
     for path in SAMPLES:
         text = path.read_text(encoding="utf-8")
@@ -46,7 +47,7 @@ def test_built_then_read_back_with_the_same_results(xdg: Path, monkeypatch: pyte
     second = core.build_parser()
     assert core.PARSER_ORIGIN == "cache"
     # the guarded tuning works on a parser read from the cache as on a built one
-    assert core.tuning_problems(core.build_parser(tune=False)[0]) == []
+    assert lark_build.tuning_problems(core.build_parser(tune=False)[0]) == []
     assert SAMPLES
     assert _results(second, monkeypatch) == _results(first, monkeypatch)
     assert _results(second, monkeypatch) == _results(core.build_parser(cache=False), monkeypatch)
@@ -102,7 +103,7 @@ def test_unwritable_cache_dir_falls_back(tmp_path: Path, monkeypatch: pytest.Mon
     monkeypatch.delenv("HDDL_NO_PARSER_CACHE", raising=False)
     parser = core.build_parser()
     assert core.PARSER_ORIGIN == "built-unstored"
-    monkeypatch.setattr(core, "_PARSER", parser)
+    monkeypatch.setattr(core, "_PARSER", core.Parser.from_lark(*parser))
     assert hddl.parse_domain("(define (domain d) (:action a))").actions[0].name == "a"
 
 
@@ -113,7 +114,7 @@ def test_read_only_cache_dir_falls_back(xdg: Path, monkeypatch: pytest.MonkeyPat
     def refuse(*args: object, **kwargs: object) -> tuple[int, str]:
         raise PermissionError(13, "Permission denied", str(xdg))
 
-    monkeypatch.setattr("hddl.parsing.cache.tempfile.mkstemp", refuse)
+    monkeypatch.setattr("tempfile.mkstemp", refuse)
     core.build_parser()
     assert core.PARSER_ORIGIN == "built-unstored"
     assert _cache_files(xdg) == []

@@ -1,4 +1,5 @@
-"""The built LALR parser, kept between processes.
+"""The built LALR parser, kept between processes: Lark's parser, and the plain tables of
+:mod:`hddl.parsing.tables` that the integer driver runs on.
 
 Building the Lark parser from ``grammars/hddl.lark`` (LALR analysis of the whole grammar) takes
 about 0.1–0.16 s, which every ``hddl`` command used to pay.  The built parser is stored with
@@ -14,25 +15,31 @@ atomically (a temporary file in the same directory, then ``os.replace``), so a r
 sees half a file.  Whatever goes wrong — no home directory, a read-only or full disk, a corrupt
 or truncated file, a Lark that cannot read it — the parser is built as without a cache, and a
 corrupt file is replaced when the directory is writable.
+
+The plain tables (``tables-*.marshal``, :func:`read_tables`, :func:`write_tables`) are what a
+process reads on every run: ``marshal`` data, a fraction of a millisecond to read, and no Lark
+import.  A tables file holds its identity (:func:`hddl.parsing.tables.identity`: the grammar text
+itself, the Lark, Python and format versions) and a CRC of the data; a file whose identity is not
+this one or whose data does not match its CRC is not used (the tables are built again and the
+file replaced).
 """
 
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import io
+import marshal
 import os
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["cache_dir", "cache_file", "cached_lark"]
+__all__ = ["cache_dir", "cache_file", "cached_lark", "read_tables", "tables_file", "write_tables"]
 
 #: bumped when what is stored changes shape
 FORMAT = "hddl-parser-cache-1"
 _MAGIC = b"hddl-lark-cache\n"
+_TABLES_MAGIC = "hddl-tables-cache-1"
 
 
 def cache_dir() -> Path | None:
@@ -49,6 +56,8 @@ def cache_dir() -> Path | None:
 
 
 def _key(grammar: str, options: dict[str, Any]) -> str:
+    import hashlib
+
     import lark
 
     shown = ",".join(f"{k}={_describe(v)}" for k, v in sorted(options.items()))
@@ -73,6 +82,8 @@ def cache_file(grammar: str, options: dict[str, Any]) -> Path | None:
 
 
 def _read(path: Path, key: bytes, transformer: Any) -> Any:
+    import io
+
     from lark import Lark
 
     data = path.read_bytes()
@@ -86,14 +97,23 @@ def _read(path: Path, key: bytes, transformer: Any) -> Any:
 
 
 def _write(path: Path, key: bytes, lark: Any) -> None:
+    import io
+
     buf = io.BytesIO()
     buf.write(_MAGIC + key + b"\n")
     lark.save(buf, exclude_options=("transformer",))
+    _atomic_write(path, buf.getvalue())
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """``data`` in ``path`` all or nothing: a temporary file beside it, then ``os.replace``."""
+    import tempfile
+
     path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".pickle")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(buf.getvalue())
+            f.write(data)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -122,3 +142,53 @@ def cached_lark(
     except Exception:  # read-only or full disk, odd permissions: the parser works without
         return lark, "built-unstored"
     return lark, "built"
+
+
+# ------------------------------------------------------------------------------ plain tables
+
+
+def tables_file(identity: str) -> Path | None:
+    """Where the tables of ``identity`` are cached (``None``: nowhere).  The name is a CRC of
+    the identity; the file holds the identity itself, which is what is compared."""
+    d = cache_dir()
+    if d is None:
+        return None
+    import zlib
+
+    return d / f"tables-{zlib.crc32(identity.encode('utf-8', 'surrogatepass')):08x}.marshal"
+
+
+def read_tables(identity: str) -> bytes | None:
+    """The tables data stored for ``identity``, or ``None`` (no file, another identity, a
+    corrupt or truncated file, no cache)."""
+    path = tables_file(identity)
+    if path is None:
+        return None
+    try:
+        with open(path, "rb") as f:
+            raw = f.read()
+    except OSError:
+        return None
+    try:
+        import zlib
+
+        got = marshal.loads(raw)
+        if not (isinstance(got, tuple) and len(got) == 4):
+            return None
+        magic, stored, crc, data = got
+        if magic != _TABLES_MAGIC or stored != identity or not isinstance(data, bytes) \
+                or zlib.crc32(data) != crc:
+            return None
+        return data
+    except Exception:  # marshal's EOFError, ValueError, TypeError on bytes that are not its own
+        return None
+
+
+def write_tables(identity: str, data: bytes) -> None:
+    """Store tables ``data`` for ``identity`` (atomically); ``OSError`` when it cannot be."""
+    path = tables_file(identity)
+    if path is None:
+        raise OSError("the parser cache is off")
+    import zlib
+
+    _atomic_write(path, marshal.dumps((_TABLES_MAGIC, identity, zlib.crc32(data), data)))

@@ -2,44 +2,50 @@
 
 A fast balanced-parenthesis pre-scan over the token list splits the file into its
 ``(define (KIND NAME)`` head and its top-level ``(:...)`` forms; each form is parsed on its own
-by the Lark LALR parser (start rules ``define_head``, ``domain_item``, ``problem_item``,
+by the LALR parser (start rules ``define_head``, ``domain_item``, ``problem_item``,
 ``tasks_item`` of ``grammars/hddl.lark``), so a bad declaration cannot hide the errors of the
 next one, and a form left open is closed where the next top-level form starts.  The big flat
 forms of problem files (``:objects``, ``:init``) go through :mod:`hddl.parsing.fast`, which
 yields the same nodes as the grammar (a test proves it) several times faster.
+
+The parser of a process (:func:`parser`) is the integer driver of :mod:`hddl.parsing.driver`
+over the plain tables of :mod:`hddl.parsing.tables`, read from the per-user cache: a file that
+parses is read without importing Lark.  A form with a syntax error is parsed again by Lark's own
+driver (:mod:`hddl.parsing.lark_build`, loaded then), whose exception the diagnostic is made
+from (:mod:`hddl.parsing.syntax_errors`).
 """
 
 from __future__ import annotations
 
-import difflib
 import gc
-import importlib.resources
-import re
 import threading
 from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 from itertools import accumulate, compress, repeat
-from pathlib import Path
-from typing import Any, cast
-
-from lark import Lark
-from lark.exceptions import UnexpectedInput, UnexpectedToken
-from lark.grammar import Rule
+from typing import TYPE_CHECKING, Any, cast
 
 from .. import ast as A
 from .. import codes
 from ..diagnostics import Diagnostic, Report
 from ..runtime import paused_gc
-from ..source import UNSAFE, Source, Span, printable
+from ..source import Source, Span
 from . import fast
-from .driver import NoParse, driver_for
-from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
+from .characters import character_errors, encoding_errors
+from .comments import attach_comments
+from .driver import Driver, NoParse
+from .grammar import START_RULES as START_RULES  # where it was defined before
+from .grammar import grammar_text
+from .lexer import Block, BlockLexer, Tok, Tokens, tokenize
 from .recovery import recover_declaration
+from .tables import Tables
 from .transform import Builder, Section
 
-__all__ = ["Parsed", "grammar_text", "lark_parser", "parse_source"]
+if TYPE_CHECKING:  # pragma: no cover
+    from lark import Lark
+    from lark.exceptions import UnexpectedToken
 
-START_RULES = ["file", "define_head", "domain_item", "problem_item", "tasks_item"]
+__all__ = ["Parsed", "Parser", "grammar_text", "lark_parser", "parse_source", "parser"]
+
 
 #: top-level forms, by file kind (the keyword after the form's "(")
 TOP_LEVEL = {
@@ -81,275 +87,112 @@ class Parsed:
 # ------------------------------------------------------------------------------ the parser
 
 
-def grammar_text() -> str:
-    """The grammar: ``hddl/grammars/hddl.lark`` in an installed wheel, else the repository's
-    ``grammars/hddl.lark`` (editable install, source checkout)."""
-    try:
-        res = importlib.resources.files("hddl").joinpath("grammars/hddl.lark")
-        if res.is_file():
-            return res.read_text(encoding="utf-8")
-    except (FileNotFoundError, ModuleNotFoundError):  # pragma: no cover - odd installs
-        pass
-    repo = Path(__file__).resolve().parents[2] / "grammars" / "hddl.lark"
-    return repo.read_text(encoding="utf-8")
-
-
 _LOCK = threading.RLock()
-_PARSER: tuple[Lark, Builder] | None = None
+_PARSER: Parser | None = None
 
-
-#: how the process-wide parser was made: "cache", "built", "built-unstored", "built-nocache"
+#: how the last Lark parser of :func:`build_parser` was made: "cache", "built",
+#: "built-unstored", "built-nocache" (see :func:`hddl.parsing.cache.cached_lark`)
 PARSER_ORIGIN = ""
 
 
-def build_parser(tune: bool = True, *, cache: bool = True) -> tuple[Lark, Builder]:
-    """A new Lark parser with its transformer, tuned (:func:`_tune`) where that is safe.
+class Parser:
+    """A parser: the plain tables run by the integer driver with their builder (everything
+    valid input needs), and Lark's parser of the same grammar with the same builder, made on
+    first use (a form with an error).
 
-    With ``cache`` the built parser is read from (or stored in) the per-user cache of
-    :mod:`hddl.parsing.cache`; any trouble with the cache falls back to building.
+    ``origin`` says where the tables came from: ``"cache"`` (read back), ``"built"`` (taken
+    from Lark's parser and stored), ``"built-unstored"`` (the cache could not be written),
+    ``"built-nocache"`` (the cache is off), ``"lark"`` (:meth:`from_lark`).
     """
-    global PARSER_ORIGIN
+
+    __slots__ = ("_grammar", "_lark", "builder", "driver", "lexer", "origin", "tables")
+
+    def __init__(self, tables: Tables, builder: Builder, origin: str, *, lark: Lark | None = None,
+                 grammar: str | None = None) -> None:
+        self.tables = tables
+        self.builder = builder
+        self.origin = origin
+        self.lexer = BlockLexer(tables.keywords)
+        self.driver = Driver(tables, tables.callbacks(builder), self.lexer, builder)
+        self._lark = lark
+        self._grammar = grammar
+
+    @classmethod
+    def from_lark(cls, lark: Lark, builder: Builder, origin: str = "lark") -> Parser:
+        """The parser running the tables of ``lark`` (tuned or not; its transformer is
+        ``builder``)."""
+        return cls(Tables.from_lark(lark, builder), builder, origin, lark=lark)
+
+    @property
+    def lark(self) -> Lark:
+        """Lark's parser (tuned, with :attr:`builder` as its transformer), built or read from
+        Lark's cache on first use."""
+        if self._lark is None:
+            with _LOCK:
+                if self._lark is None:
+                    from .lark_build import build_lark
+
+                    self._lark, _origin = build_lark(self.builder, grammar=self._grammar)
+        return self._lark
+
+
+def _load_parser() -> Parser:
+    """The tables from the cache, else from Lark's parser (and stored); see :class:`Parser`."""
+    from . import cache
+    from .tables import Unstorable, identity
+
     builder = Builder()
     grammar = grammar_text()
-    options: dict[str, Any] = {
-        "parser": "lalr",
-        "lexer": TokenLexer,
-        "start": START_RULES,
-        "maybe_placeholders": False,
-    }
+    ident = identity(grammar, dir(Builder)) if cache.cache_dir() is not None else None
+    if ident is not None:
+        data = cache.read_tables(ident)
+        if data is not None:
+            try:
+                return Parser(Tables.from_data(data), builder, "cache", grammar=grammar)
+            except Exception:  # a file of an unknown shape: built again below, and replaced
+                pass
+    from .lark_build import build_lark
 
-    def build() -> Lark:
-        return Lark(grammar, transformer=builder, **options)
+    lark, _origin = build_lark(builder, grammar=grammar)
+    made = Parser.from_lark(lark, builder)
+    made._grammar = grammar
+    if ident is None:
+        made.origin = "built-nocache"
+        return made
+    try:
+        cache.write_tables(ident, made.tables.data())
+        made.origin = "built"
+    except (OSError, Unstorable):  # read-only or full disk; a Lark of a new shape
+        made.origin = "built-unstored"
+    return made
 
-    if cache:
-        from .cache import cached_lark
 
-        lark, PARSER_ORIGIN = cached_lark(grammar, options, builder, build)
-    else:
-        lark = build()
-    if tune:
-        _tune(lark)
-    return lark, builder
-
-
-def lark_parser() -> tuple[Lark, Builder]:
-    """The process-wide Lark parser (built on first use) and its transformer."""
+def parser() -> Parser:
+    """The process-wide parser (made on first use)."""
     global _PARSER
     if _PARSER is None:
         with _LOCK:
             if _PARSER is None:
-                _PARSER = build_parser()
+                _PARSER = _load_parser()
     return _PARSER
 
 
-class _Seq:
-    """What an inlined list rule (``x*``, ``_names``) gives its parent: just ``children``."""
+def build_parser(tune: bool = True, *, cache: bool = True) -> tuple[Lark, Builder]:
+    """A new Lark parser with its transformer, tuned where that is safe (see
+    :func:`hddl.parsing.lark_build.build_lark`; ``PARSER_ORIGIN`` says how it was made).
+    :meth:`Parser.from_lark` makes a :class:`Parser` of it."""
+    global PARSER_ORIGIN
+    from .lark_build import build_lark
 
-    __slots__ = ("children",)
-
-    def __init__(self, children: list[Any]) -> None:
-        self.children = children
-
-
-class _IdentityRule(Rule):  # type: ignore[misc]
-    __slots__ = ()
-    __eq__ = object.__eq__
-    __ne__ = object.__ne__
-    __hash__ = object.__hash__
+    builder = Builder()
+    lark, PARSER_ORIGIN = build_lark(builder, tune_it=tune, cache=cache)
+    return lark, builder
 
 
-def _append(c: list[Any]) -> Any:
-    seq = c[0]
-    seq.children.append(c[1])
-    return seq
-
-
-def _same(c: list[Any]) -> Any:
-    return c[0]
-
-
-#: the Lark versions (major, minor) whose internals :func:`_tune` was checked against; on any
-#: other version the parser runs as Lark builds it (the same results, ~20 % slower to parse)
-TUNED_LARK = ((1, 3),)
-
-
-def lark_version() -> tuple[int, int]:
-    import lark as _lark
-
-    major, minor, *_ = [*_lark.__version__.split("."), "0", "0"]
-    return int(major), int("".join(ch for ch in minor if ch.isdigit()) or 0)
-
-
-def tuning_problems(lark: Lark) -> list[str]:
-    """What :func:`_tune` relies on in Lark's internals and does not find here (empty: all
-    there).  A test prints this list, so a new Lark says exactly what changed."""
-    problems: list[str] = []
-    try:
-        parser = lark.parser.parser.parser
-    except AttributeError:
-        return ["Lark.parser.parser.parser (the LALR driver) is gone"]
-    table = getattr(getattr(parser, "parse_table", None), "states", None)
-    if not isinstance(table, dict):
-        problems.append("the driver's parse_table.states is not a dict")
-    callbacks = getattr(parser, "callbacks", None)
-    if not isinstance(callbacks, dict):
-        problems.append("the driver's callbacks are not a dict keyed by Rule")
-        return problems
-    if not all(isinstance(r, Rule) for r in callbacks):
-        problems.append("callback keys are not lark.grammar.Rule")
-    if isinstance(table, dict) and not any(
-        isinstance(arg, Rule) for acts in table.values() for _, (_a, arg) in acts.items()
-    ):
-        problems.append("the parse table's reduce actions do not hold lark.grammar.Rule objects")
-    for rule, f in callbacks.items():
-        name = getattr(getattr(rule, "origin", None), "name", None)
-        if not isinstance(name, str):
-            problems.append("Rule.origin.name is not a str subclass")
-            break
-        if not name.startswith("_"):
-            continue
-        kind = type(f).__name__
-        if kind == "ChildFilterLALR_NoPlaceholders":
-            inc = getattr(f, "to_include", None)
-            if not isinstance(inc, list) or not all(
-                isinstance(x, tuple) and len(x) == 2 for x in inc
-            ):
-                problems.append("ChildFilterLALR_NoPlaceholders.to_include is not a list of (index, expand)")
-                break
-        elif kind != "partial":
-            problems.append(f"an inlined rule's callback is a {kind}, not partial or ChildFilterLALR_NoPlaceholders")
-            break
-    return problems
-
-
-def _tune(lark: Lark) -> bool:
-    """Two per-reduction costs of Lark's LALR driver, removed without changing what it does;
-    only on the Lark versions of :data:`TUNED_LARK` whose internals are as expected (else the
-    parser stays as Lark built it).  True when tuned.
-
-    * Nonterminal names are ``lark.Token`` (a ``str`` subclass with a Python ``__eq__``) and the
-      driver looks ``rule.origin.name`` up in the parse table on every reduction; they become
-      plain ``str``.
-    * The helper rules of ``x*``/``x+`` and ``_rules`` are inlined into their parent; Lark builds
-      a ``Tree`` for each step (three Python calls); here a slotted ``_Seq`` is appended to in
-      place, as Lark's own left-recursion optimisation does with the tree's list.
-    """
-    if lark_version() not in TUNED_LARK or tuning_problems(lark):
-        return False
-    parser = lark.parser.parser.parser
-    for acts in parser.parse_table.states.values():
-        for _, (_action, arg) in acts.items():
-            origin = getattr(arg, "origin", None)
-            if origin is not None and type(origin.name) is not str:
-                origin.name = str(origin.name)
-    # rules compare by identity (the table and the callbacks hold the same objects): the
-    # driver's `assert arg != end_state` and `callbacks[rule]` then run in C, not through
-    # `Rule.__eq__`/`__hash__` in Python, on every reduction
-    for acts in parser.parse_table.states.values():
-        for _, (_action, arg) in acts.items():
-            if type(arg) is Rule:
-                arg.__class__ = _IdentityRule
-    for rule in parser.callbacks:
-        rule.__class__ = _IdentityRule
-    parser.callbacks = callbacks = dict(parser.callbacks.items())
-    for rule, f in list(callbacks.items()):
-        if type(rule.origin.name) is not str:
-            rule.origin.name = str(rule.origin.name)
-        if not rule.origin.name.startswith("_"):
-            continue
-        kind = type(f).__name__
-        if kind == "partial":
-            callbacks[rule] = _Seq
-        elif kind == "ChildFilterLALR_NoPlaceholders":
-            inc = list(f.to_include)
-            if inc == [(0, True), (1, False)]:
-                callbacks[rule] = _append
-            elif inc == [(0, True)]:
-                callbacks[rule] = _same
-            else:
-                callbacks[rule] = _generic(inc)
-    return True
-
-
-def _generic(inc: list[tuple[int, bool]]) -> Any:
-    def cb(c: list[Any]) -> _Seq:
-        out: list[Any] = []
-        for i, expand in inc:
-            if expand:
-                out.extend(c[i].children)
-            else:
-                out.append(c[i])
-        return _Seq(out)
-
-    return cb
-
-
-# ------------------------------------------------------------------------------ words for errors
-
-_TERMINAL_WORDS = {
-    "LPAR": "'('",
-    "RPAR": "')'",
-    "NAME": "a name",
-    "VAR": "a variable (?x)",
-    "NUMBER": "a number",
-    "KEYWORD": "a requirement flag (:typing)",
-    "$END": "the end of the text",
-}
-
-
-def _terminal_word(name: str, lark: Lark) -> str:
-    w = _TERMINAL_WORDS.get(name)
-    if w is not None:
-        return w
-    for t in lark.terminals:
-        if t.name == name:
-            return f"'{t.pattern.value}'"
-    return name.lower()
-
-
-def _token_word(tok: Any) -> str:
-    t = tok.type
-    if t == "$END":
-        return "the end of the form"
-    v = tok.value
-    if t in ("LPAR", "RPAR"):
-        return f"'{v}'"
-    if t == "VAR":
-        return f"variable '{v}'"
-    if t == "NAME":
-        return f"name '{v}'"
-    if t == "NUMBER":
-        return f"number '{v}'"
-    return f"'{v}'"
-
-
-#: what a NAME is, by the nearest keyword before it
-_NAME_ROLE = {
-    ":predicates": "a predicate name",
-    ":precondition": "a predicate name",
-    ":effect": "a predicate name",
-    ":goal": "a predicate name",
-    ":init": "a predicate name",
-    "and": "a predicate name",
-    "or": "a predicate name",
-    "not": "a predicate name",
-    ":task": "a task name",
-    ":action": "an action name",
-    ":method": "a method name",
-    ":subtasks": "a task name or a subtask id",
-    ":tasks": "a task name or a subtask id",
-    ":ordered-subtasks": "a task name",
-    ":ordered-tasks": "a task name",
-    ":ordering": "a subtask id",
-    ":types": "a type name",
-    ":objects": "an object name",
-    ":constants": "a constant name",
-    ":domain": "the domain's name",
-    "-": "a type name",
-    "<": "a subtask id",
-    ">": "a subtask id",
-    "define": "'domain', 'problem' or 'tasks'",
-}
+def lark_parser() -> tuple[Lark, Builder]:
+    """The Lark parser of the process-wide parser (made on first use) and its transformer."""
+    p = parser()
+    return p.lark, p.builder
 
 
 # ------------------------------------------------------------------------------ the file reader
@@ -359,7 +202,7 @@ _NAME_ROLE = {
 class _Reader:
     source: Source
     tokens: Tokens
-    lark: Lark
+    parser: Parser
     builder: Builder
     diagnostics: list[Diagnostic] = field(default_factory=list)
     use_fast: bool = True
@@ -379,6 +222,19 @@ class _Reader:
     _tops: list[int] | None = None
     #: the H003 of each form closed where the next top-level form starts, by its start index
     left_open: dict[int, Diagnostic] = field(default_factory=dict)
+
+    @property
+    def lark(self) -> Lark:
+        """Lark's parser (loaded on first use: only forms with errors need it)."""
+        return self.parser.lark
+
+    @property
+    def driver(self) -> Driver:
+        return self.parser.driver
+
+    @property
+    def lexer(self) -> BlockLexer:
+        return self.parser.lexer
 
     def span_of(self, k: int) -> Span:
         """The span of token ``k`` (the end of the text for ``k`` past the last token)."""
@@ -408,12 +264,14 @@ class _Reader:
         if self.use_driver:
             mark = len(self.diagnostics)
             try:
-                return driver_for(self.lark).parse(block, start)
+                return self.driver.parse(block, start)
             except NoParse:
                 # Lark's own driver says why (the state and expected tokens of its exception)
                 del self.diagnostics[mark:]
                 self.builder.context = context
                 block = Block(toks, lo, hi, close, close_at, self._on_typo)
+        from lark.exceptions import UnexpectedInput, UnexpectedToken
+
         try:
             return self.lark.parse(block, start=start)  # type: ignore[arg-type]
         except UnexpectedToken as e:
@@ -454,92 +312,10 @@ class _Reader:
         return None
 
     def syntax_error(self, e: UnexpectedToken, block: Block, start: str, context: str | None) -> None:
-        tok = e.token
-        if isinstance(tok, Tok):
-            k = bisect_left(self.tokens.starts, tok.start_pos, block.lo, block.hi)
-            if k < block.hi and self.tokens.starts[k] != tok.start_pos:
-                k = block.hi
-        else:
-            k = block.hi
-        self.last_error = k
-        if tok.type == "$END" or k >= block.hi:
-            # the synthetic ')' or the end of the form: point just after the last token
-            k = block.hi
-            span = self.span_of(block.hi - 1) if block.hi > block.lo else self.span_of(block.lo)
-            if block.hi > block.lo:
-                end = span.end
-                span = self.source.span(end, end)
-        else:
-            span = self.span_of(k)
-        expected = sorted(_accepts(e))
-        words = self.expected_words(expected, k, block)
-        got = _token_word(tok)
-        hint: str | None = None
-        code = "H001"
-        if tok.type == "KEYWORD" or (isinstance(tok, Tok) and tok.value[:1] == ":" and tok.type not in expected):
-            code = "H005"
-            options = [
-                self.lark_terminal_value(x) for x in expected if self.lark_terminal_value(x)[:1] == ":"
-            ]
-            if start in _ITEM_RULE.values() and k == block.lo + 1:
-                code = "H008"
-                kind = next(kk for kk, rr in _ITEM_RULE.items() if rr == start)
-                options = list(TOP_LEVEL[kind])
-                allowed = ", ".join(options)
-                msg = (
-                    f"'{tok.value}' is not a top-level form of a {kind} file; "
-                    f"expected one of {allowed}"
-                )
-            else:
-                msg = f"unexpected {got}; expected {words}"
-            written = tok.value.lower()
-            close = [o for o in options if len(written) > 2 and o.startswith(written)][:1] or \
-                difflib.get_close_matches(written, options, n=1, cutoff=0.6)
-            if close:
-                hint = f"did you mean '{close[0]}'?"
-            self.add(code, msg, span, hint=hint, context=context)
-            return
-        if tok.type == "$END":
-            msg = f"unexpected end of the form; expected {words}"
-        else:
-            msg = f"unexpected {got}; expected {words}"
-        prev = self.tokens.values[k - 1] if block.lo < k <= block.hi else ""
-        lexer = self.lark.parser.lexer
-        if prev and lexer.base_type(prev) in lexer.word_keywords and k - 2 >= block.lo \
-                and self.tokens.values[k - 2] == "(":
-            hint = f"'{prev}' cannot appear here, so it was read as a name"
-        if hint is None:
-            hint = example_label(e, start)
-        self.add(code, msg, span, hint=hint, context=context)
+        """Report Lark's syntax error ``e`` (see :func:`hddl.parsing.syntax_errors.syntax_error`)."""
+        from .syntax_errors import syntax_error
 
-    def lark_terminal_value(self, name: str) -> str:
-        for t in self.lark.terminals:
-            if t.name == name:
-                return str(t.pattern.value)
-        return ""
-
-    def expected_words(self, expected: list[str], k: int, block: Block) -> str:
-        words: list[str] = []
-        for name in expected:
-            if name == "NAME":
-                words.append(self.name_role(k, block))
-            else:
-                words.append(_terminal_word(name, self.lark))
-        # keywords first in a stable order, then the rest
-        words = sorted(dict.fromkeys(words), key=lambda w: (w.startswith("a") or w.startswith("the"), w))
-        if len(words) > 6:
-            words = [*words[:6], "..."]
-        if len(words) == 1:
-            return words[0]
-        return ", ".join(words[:-1]) + " or " + words[-1]
-
-    def name_role(self, k: int, block: Block) -> str:
-        v = self.tokens.values
-        for i in range(min(k, len(v)) - 1, block.lo - 1, -1):
-            role = _NAME_ROLE.get(v[i].lower())
-            if role is not None:
-                return role
-        return "a name"
+        syntax_error(self, e, block, start, context)
 
     # ---------------------------------------------------------------- the whole file
 
@@ -615,10 +391,10 @@ class _Reader:
         self.builder.context = None
         try:
             if self.use_driver:
-                result: Any = driver_for(self.lark).parse(block, "file")
+                result: Any = self.driver.parse(block, "file")
             else:
-                result = self.lark.parse(block, start="file")  # type: ignore[arg-type]
-        except (UnexpectedInput, NoParse):
+                result = self.lark_parse(block, "file")
+        except NoParse:
             del self.diagnostics[keep:]
             return None
         _kind, children = result
@@ -629,6 +405,15 @@ class _Reader:
             else:
                 out.append(Section(_DECL_KIND[type(item)], item, item.span))
         return out
+
+    def lark_parse(self, block: Block, start: str) -> Any:
+        """``block`` parsed by Lark's own driver; its error as :class:`NoParse`."""
+        from lark.exceptions import UnexpectedInput
+
+        try:
+            return self.lark.parse(block, start=start)  # type: ignore[arg-type]
+        except UnexpectedInput as e:
+            raise NoParse(-1, []) from e
 
     def scan_body(self, kind: str, i: int, head: Section) -> tuple[list[tuple[int, int, int]], int]:
         """The top-level forms of the body as (start, end, missing ')') and the index of
@@ -829,6 +614,8 @@ class _Reader:
                     break
         if q < 0:
             return None
+        from lark.exceptions import UnexpectedInput
+
         starts = self.tokens.starts
         close_at = starts[j - 1] + len(v[j - 1])
         drop: set[int] = set()
@@ -855,90 +642,6 @@ class _Reader:
 
 _DECL_KIND: dict[type, str] = {A.Task: "task", A.Method: "method", A.Action: "action"}
 _KIND_WORD = {"domain": "domain", "problem": "problem", "tasks": "task file (define (tasks ...))"}
-
-
-#: typical mistakes, by the start rule of the form they occur in: Lark's ``match_examples``
-#: finds the one whose parser state (and accepted tokens) match an error; its label is the hint
-_EXAMPLES: dict[str, dict[str, list[str]]] = {
-    "domain_item": {
-        "a predicate is declared as (name ?x - type ...)": ["(:predicates (?x))", "(:predicates (p) ?x)"],
-        "the parameters are a list in parentheses: :parameters (?x - type ...)": [
-            "(:action a :parameters ?x)", "(:task t :parameters ?x)", "(:method m :parameters ?x)",
-        ],
-        "a method gives its task as :task (task-name ?args ...) after :parameters": [
-            "(:method m :parameters (?x) :subtasks ())", "(:method m :parameters (?x) :precondition ())",
-        ],
-        "a subtask is (id (task ?args ...)) or (task ?args ...)": [
-            "(:method m :parameters () :task (t) :subtasks (and ((t1))))",
-            "(:method m :parameters () :task (t) :subtasks (and (t1 (t2 ?x) ?y)))",
-        ],
-        "an ordering is (< id1 id2), several in (and ...)": [
-            "(:method m :parameters () :task (t) :subtasks () :ordering (and (t1 t2)))",
-            "(:method m :parameters () :task (t) :subtasks () :ordering (t1 t2))",
-        ],
-        "a typed list is ?x ?y - type: a '-' must be followed by one type": [
-            "(:action a :parameters (?x - ))", "(:action a :parameters (?x - - t))", "(:types a - )",
-        ],
-        "an atom is (predicate ?args ...): a predicate name comes first": [
-            "(:action a :precondition (?x))", "(:action a :effect (?x))", "(:action a :precondition (and (?x)))",
-        ],
-        "the parts of an action are :parameters, :precondition and :effect": [
-            "(:action a foo)", "(:action a :parameters () foo)",
-        ],
-    },
-    "problem_item": {
-        "an initial fact is (predicate object ...) with no variables": ["(:init (?x))", "(:init ((p)))"],
-        "objects are listed as o1 o2 - type": ["(:objects ?x)", "(:objects a - )"],
-        "the initial task network lists subtasks: (:htn :subtasks (and (task0 (t o1)) ...))": [
-            "(:htn (t))", "(:htn :parameters () (t))",
-        ],
-    },
-}
-_EXAMPLE_CACHE: dict[tuple[str, int, int, str], str | None] = {}
-
-
-def example_label(e: UnexpectedToken, start: str) -> str | None:
-    """The label of the example mistake that matches error ``e`` (``None`` if none does)."""
-    examples = _EXAMPLES.get(start)
-    state = getattr(e, "state", None)
-    if not examples or state is None:
-        return None
-    key = (start, len(state.state_stack), state.position, str(e.token.type))
-    if key in _EXAMPLE_CACHE:
-        return _EXAMPLE_CACHE[key]
-    lark, _builder = lark_parser()
-
-    def parse_example(text: str) -> Any:
-        src = Source(text, "<example>")
-        toks = tokenize(text)
-        block = Block(toks, 0, len(toks.values))
-        saved = (_builder.span, _builder.diagnostics)
-        _builder.begin(src, [])
-        try:
-            return lark.parse(block, start=start)  # type: ignore[arg-type]
-        finally:
-            _builder.span, _builder.diagnostics = saved
-
-    try:
-        label = e.match_examples(parse_example, examples, token_type_match_fallback=True)
-    except Exception:  # pragma: no cover - a broken example must not hide the real error
-        label = None
-    _EXAMPLE_CACHE[key] = label
-    return label
-
-
-def _accepts(e: UnexpectedToken) -> set[str]:
-    """The terminals the parser accepts at the error: Lark's ``accepts()`` (it simulates the
-    reductions, so it is exact where LALR merged states make ``expected`` too wide)."""
-    ip = getattr(e, "interactive_parser", None)
-    if ip is not None:
-        try:
-            got = {t for t in ip.accepts() if t != "$END"}
-            if got:
-                return got
-        except Exception:  # pragma: no cover - fall back to the table's view
-            pass
-    return set(e.expected)
 
 
 def _word(v: str) -> str:
@@ -993,75 +696,6 @@ def _assemble(kind: str, name: str, head: Section, sections: list[Section], r: _
     return A.TaskAnnotations(name, tuple(by.get("task", ())))
 
 
-# ------------------------------------------------------------------------------ comments
-
-
-def _comment_text(raw: str) -> str:
-    t = raw[1:]
-    if t.startswith(" "):
-        t = t[1:]
-    return t.rstrip()
-
-
-def _declarations(node: Any) -> list[Any]:
-    if isinstance(node, A.Domain):
-        decls: list[Any] = [*node.types, *node.predicates, *node.functions, *node.tasks,
-                            *node.methods, *node.actions]
-    elif isinstance(node, A.TaskAnnotations):
-        decls = list(node.tasks)
-    else:
-        decls = []
-    decls = [d for d in decls if d.span is not None]
-    decls.sort(key=lambda d: d.span.start)
-    return decls
-
-
-def attach_comments(
-    node: Any, comments: list[tuple[int, str]], source: Source, head_end: int, body_end: int
-) -> None:
-    """Give each declaration the comments before it (after the previous one ended), inside it
-    and after its end on its last line; comments before the first ``(define`` head end go to
-    the file node, those after the last declaration to ``trailing_comments``."""
-    if not comments:
-        return
-    decls = _declarations(node)
-    own: list[str] = []
-    trailing: list[str] = []
-    attached: dict[int, list[str]] = {}
-    di = 0
-    nd = len(decls)
-    for offset, raw in comments:
-        text = _comment_text(raw)
-        if offset < head_end or (
-            not attached and di == 0 and source.line_col(offset)[0] == source.line_col(head_end)[0]
-        ):
-            own.append(text)
-            continue
-        while di < nd and decls[di].span.end <= offset:
-            di += 1
-        if di > 0:
-            prev = decls[di - 1]
-            if prev.span.end_line == source.line_col(offset)[0]:
-                attached.setdefault(di - 1, []).append(text)
-                continue
-        if di < nd:
-            attached.setdefault(di, []).append(text)
-        elif decls or offset >= body_end:
-            trailing.append(text)
-        else:
-            own.append(text)
-    for idx, texts in attached.items():
-        d = decls[idx]
-        object.__setattr__(d, "comments", (*d.comments, *texts))
-    if own:
-        object.__setattr__(node, "comments", (*node.comments, *own))
-    if trailing:
-        if hasattr(node, "trailing_comments"):
-            object.__setattr__(node, "trailing_comments", (*node.trailing_comments, *trailing))
-        else:  # pragma: no cover - every file node has trailing_comments
-            object.__setattr__(node, "comments", (*node.comments, *trailing))
-
-
 # ------------------------------------------------------------------------------ entry point
 
 
@@ -1079,14 +713,15 @@ def parse_source(
     clean domain form by form, ``use_driver=False`` runs Lark's own LALR driver throughout (all
     three only to test that the shortcuts change nothing).
     """
-    lark, builder = lark_parser()
-    diagnostics: list[Diagnostic] = _encoding_errors(source)
+    made = parser()
+    builder = made.builder
+    diagnostics: list[Diagnostic] = encoding_errors(source)
     with paused_gc():
         tokens = tokenize(source.text)
-        diagnostics.extend(_character_errors(source, tokens))
+        diagnostics.extend(character_errors(source, tokens))
         with _LOCK:
             builder.begin(source, diagnostics)
-            reader = _Reader(source, tokens, lark, builder, diagnostics, use_fast, use_whole, use_driver)
+            reader = _Reader(source, tokens, made, builder, diagnostics, use_fast, use_whole, use_driver)
             node = reader.read(kind)
         if len(tokens.values) >= _BIG_INPUT and gc.isenabled() is False:
             # The AST of a big file is millions of young objects with no cycles: once the
@@ -1098,73 +733,3 @@ def parse_source(
             gc.unfreeze()
     report = Report(diagnostics, {source.path or "<string>": source})
     return Parsed(node, report, source)
-
-
-
-#: undecodable byte sequences reported one by one before the rest are summed up
-_MAX_ENCODING_ERRORS = 10
-
-
-def _encoding_errors(source: Source) -> list[Diagnostic]:
-    """H040 for each byte sequence of the file that is not valid UTF-8 (or UTF-16): a Latin-1
-    file must not pass with its names silently changed."""
-    out: list[Diagnostic] = []
-    bad = source.invalid
-    for offset, raw in bad[:_MAX_ENCODING_ERRORS]:
-        span = source.span(offset, offset + 1)
-        shown = " ".join(f"0x{b:02X}" for b in raw[:8]) + (" ..." if len(raw) > 8 else "")
-        what = (f"the byte {shown} is" if len(raw) == 1 else f"the bytes {shown} are") if raw else "a character is"
-        out.append(
-            codes.make(
-                "H040",
-                f"{what} not valid UTF-8 (line {span.line}, column {span.column}; read as U+FFFD)",
-                span,
-                hint="save the file as UTF-8 (files are read as UTF-8, with or without a BOM, or UTF-16 with a BOM)",
-            )
-        )
-    if len(bad) > _MAX_ENCODING_ERRORS:
-        offset = bad[_MAX_ENCODING_ERRORS][0]
-        out.append(
-            codes.make(
-                "H040",
-                f"{len(bad) - _MAX_ENCODING_ERRORS} more invalid byte sequence(s) after this point",
-                source.span(offset, offset + 1),
-            )
-        )
-    return out
-
-
-_NAME_UNSAFE = re.compile(UNSAFE.pattern[:-1] + "/]")
-
-
-def _character_errors(source: Source, tokens: Tokens) -> list[Diagnostic]:
-    """H041 for a word holding a control, escape or bidi character, or a '/' (other than the
-    division operator): it cannot be a name, printed safely or passed to a planner.  The text is
-    searched once; words are looked up only where such a character is."""
-    text = source.text
-    if not _NAME_UNSAFE.search(text):
-        return []
-    starts, values = tokens.starts, tokens.values
-    out: list[Diagnostic] = []
-    flagged: set[int] = set()
-    for m in _NAME_UNSAFE.finditer(text):
-        k = bisect_left(starts, m.start() + 1) - 1
-        if k < 0 or k in flagged or not (starts[k] <= m.start() < starts[k] + len(values[k])):
-            continue  # in a comment or between words (snippets show it escaped)
-        word = values[k]
-        if word == "/":
-            continue
-        flagged.add(k)
-        bad = m.group()
-        what = "'/'" if bad == "/" else f"the character {printable(bad)}"
-        out.append(
-            codes.make(
-                "H041",
-                f"'{word}' cannot be a name: it holds {what}",
-                source.span(starts[k], starts[k] + len(word)),
-                hint="a name may not hold control, escape or bidirectional-text characters, nor '/'",
-            )
-        )
-        if len(out) >= 100:
-            break
-    return out

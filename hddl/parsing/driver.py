@@ -2,12 +2,13 @@
 
 Lark's driver (``ParserState.feed_token``) is the parser of record; its per-token cost — a
 generator step, a method call, string-keyed table lookups, the end-state and shift checks — was
-about a third of the parse time.  :class:`Driver` runs the same automaton: it takes the parse
-table Lark built from ``grammars/hddl.lark`` (states, shifts, reductions, gotos) and the same
-rule callbacks (the transformer of :mod:`hddl.parsing.transform`, as :func:`core._tune` left
-them), re-keyed by small integers, and walks it in one function with everything in locals.  It
-adapts keyword tokens to the parser state exactly as :class:`~hddl.parsing.lexer.TokenLexer`
-does (same state, same rule).  So on input that parses it performs the same shifts and the same
+about a third of the parse time.  :class:`Driver` runs the same automaton: the parse table Lark
+built from ``grammars/hddl.lark`` (states, shifts, reductions, gotos) re-keyed by small integers
+(:class:`hddl.parsing.tables.Tables`, plain data that is cached, so this module needs no Lark)
+and the same rule callbacks (the transformer of :mod:`hddl.parsing.transform`, wrapped as Lark
+and :func:`hddl.parsing.lark_build.tune` wrap them), and walks it in one function with
+everything in locals.  It adapts keyword tokens to the parser state exactly as
+:class:`~hddl.parsing.lexer.TokenLexer` does (same state, same rule).  So on input that parses it performs the same shifts and the same
 reductions in the same order, calling the same callbacks with the same children: the result is
 the same object graph.
 
@@ -19,17 +20,15 @@ error messages are made from — so every diagnostic is exactly what it was.
 
 from __future__ import annotations
 
-import weakref
 from typing import TYPE_CHECKING, Any
-
-from lark.parsers.lalr_analysis import Shift
 
 from .lexer import Block, Tok
 
 if TYPE_CHECKING:  # pragma: no cover
-    from lark import Lark
+    from .lexer import BlockLexer
+    from .tables import Tables
 
-__all__ = ["Driver", "NoParse", "driver_for"]
+__all__ = ["Driver", "NoParse"]
 
 
 class NoParse(Exception):
@@ -42,65 +41,34 @@ _FIXED = ("LPAR", "RPAR", "VAR", "NAME")
 
 
 class Driver:
-    """Lark's LALR table for one :class:`~lark.Lark` instance, indexed by integers."""
+    """The LALR automaton of :class:`~hddl.parsing.tables.Tables`, run over blocks of tokens."""
 
-    def __init__(self, lark: Lark) -> None:
-        parser = lark.parser.parser.parser
-        table = parser.parse_table
-        callbacks = parser.callbacks
-        self.lexer = lark.parser.lexer
-        self.states: dict[Any, dict[str, Any]] = table.states
-        symbols: dict[str, int] = {}
-        for acts in table.states.values():
-            for sym in acts:
-                symbols.setdefault(str(sym), len(symbols))
+    def __init__(self, tables: Tables, callbacks: list[Any], lexer: BlockLexer, builder: Any) -> None:
+        self.lexer = lexer
+        symbols = {s: i for i, s in enumerate(tables.symbols)}
         self.ids = symbols
-        self.names = {i: s for s, i in symbols.items()}
-        rule_ids: dict[int, int] = {}
-        rules: list[tuple[int, Any, int]] = []
-        n_states = max(table.states) + 1
-        act: list[dict[int, int]] = [{} for _ in range(n_states)]
-        for state, acts in table.states.items():
-            row = act[state]
-            for sym, (action, arg) in acts.items():
-                if action is Shift:
-                    row[symbols[str(sym)]] = arg
-                    continue
-                r = rule_ids.get(id(arg))
-                if r is None:
-                    r = rule_ids[id(arg)] = len(rules)
-                    origin = str(arg.origin.name)
-                    if origin not in symbols:  # pragma: no cover - a rule with no goto
-                        symbols[origin] = len(symbols)
-                    size = len(arg.expansion)
-                    rules.append((size, _compiled(callbacks[arg], size), symbols[origin]))
-                row[symbols[str(sym)]] = -1 - r
+        self.names = dict(enumerate(tables.symbols))
+        rules = [(size, cb, nt) for (size, nt, _name, _helper, _spec), cb in zip(tables.rules, callbacks, strict=True)]
+        act = tables.act
+        #: per state, the symbol names it has an action for (what the lexer's rule looks at)
+        self.states = _StateNames(act, self.names)
         self.act = act
         self.rules = rules
         # per rule: its callback name (alias or rule name) and whether it is a helper rule of
         # an inlined list (`(VAR | NAME)*` becomes `__atom_star_0`), for the flat shortcut
-        self.rule_names: list[str] = [""] * len(rules)
-        self.helper: list[bool] = [False] * len(rules)
-        for state_acts in table.states.values():
-            for _sym, (action, arg) in state_acts.items():
-                if action is Shift:
-                    continue
-                idx = rule_ids[id(arg)]
-                origin = str(arg.origin.name)
-                self.rule_names[idx] = str(arg.alias or origin)
-                self.helper[idx] = origin.startswith("__") and ("_star" in origin or "_plus" in origin)
+        self.rule_names: list[str] = [r[2] for r in tables.rules]
+        self.helper: list[bool] = [r[3] for r in tables.rules]
         self.lpar_id = symbols["LPAR"]
         self.name_id = symbols.get("NAME", -1)
         self.var_id = symbols.get("VAR", -1)
-        builder = getattr(lark.options, "transformer", None)
         self.flat_builders: dict[str, Any] = {}
         for kind in ("atom", "fluent", "subtask_plain"):
             fn = getattr(builder, f"flat_{kind}", None)
             if fn is not None:
                 self.flat_builders[kind] = fn
         self.flat_rules: dict[tuple[int, tuple[int, ...]], Any] = {}
-        self.start_states: dict[str, int] = dict(table.start_states)
-        self.end_states: dict[str, int] = dict(table.end_states)
+        self.start_states: dict[str, int] = dict(tables.start_states)
+        self.end_states: dict[str, int] = dict(tables.end_states)
         self.fixed = frozenset(symbols[t] for t in _FIXED if t in symbols)
         self.end_id = symbols.get("$END", -1)
         self.rpar_id = symbols["RPAR"]
@@ -351,35 +319,21 @@ class Driver:
                 return vstack[-1]
 
 
-def _compiled(cb: Any, size: int) -> Any:
-    """The rule callback ``cb`` as the loop calls it: ``None`` for a one-child rule whose
-    callback returns its child (Lark's ``ExpandSingleChild`` of a ``?rule``, the tuned
-    ``_same``, the transformer's ``_first``); a Lark child filter unrolled into one list display
-    (what ``ChildFilterLALR_NoPlaceholders.__call__`` computes, without its loop); else ``cb``."""
-    kind = type(cb).__name__
-    if size == 1 and (kind == "ExpandSingleChild" or getattr(cb, "__name__", "") in ("_same", "_first")):
-        return None
-    if kind == "ChildFilterLALR_NoPlaceholders":
-        inc = getattr(cb, "to_include", None)
-        if isinstance(inc, list) and all(isinstance(x, tuple) and len(x) == 2 for x in inc):
-            parts = ", ".join(f"*c[{i}].children" if expand else f"c[{i}]" for i, expand in inc)
-            scope: dict[str, Any] = {"nb": cb.node_builder}
-            exec(f"def f(c):\n    return nb([{parts}])\n", scope)
-            return scope["f"]
-    return cb
+class _StateNames:
+    """``states[state]``: the names of the symbols ``state`` has an action for, in the
+    table's order, as a dict (made on first use: only keyword tokens the state does not take
+    as they are need it)."""
 
+    __slots__ = ("act", "made", "names")
 
-#: the driver of each Lark parser (weakly keyed: a parser that is dropped takes its driver along)
-_DRIVERS: weakref.WeakKeyDictionary[Any, tuple[Any, Driver]] = weakref.WeakKeyDictionary()
+    def __init__(self, act: list[dict[int, int]], names: dict[int, str]) -> None:
+        self.act = act
+        self.names = names
+        self.made: dict[int, dict[str, None]] = {}
 
-
-def driver_for(lark: Lark) -> Driver:
-    """The driver of ``lark`` (made on first use, after :func:`core._tune` ran; a change of
-    the callbacks — tuning after first use — makes a new one)."""
-    callbacks = lark.parser.parser.parser.callbacks
-    got = _DRIVERS.get(lark)
-    if got is not None and got[0] is callbacks:
-        return got[1]
-    d = Driver(lark)
-    _DRIVERS[lark] = (callbacks, d)
-    return d
+    def __getitem__(self, state: int) -> dict[str, None]:
+        got = self.made.get(state)
+        if got is None:
+            names = self.names
+            got = self.made[state] = dict.fromkeys(names[t] for t in self.act[state])
+        return got

@@ -43,7 +43,7 @@ def try_form(reader: _Reader, i: int, j: int) -> Section | None:
 
 
 def _classes(reader: _Reader) -> tuple[Any, frozenset[str]]:
-    lexer = reader.lark.parser.lexer
+    lexer = reader.lexer
     nameish = frozenset({"NAME", *lexer.word_keywords, *_NAMEISH_EXTRA})
     return lexer, nameish
 

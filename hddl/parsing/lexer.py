@@ -1,4 +1,4 @@
-"""The tokenizer and the custom Lark lexer.
+"""The tokenizer and the lexer the LALR drivers read tokens from.
 
 One compiled regular expression splits the whole text into words, parentheses and ``;``
 comments (about 15 MB/s); a word's token type is looked up once per distinct spelling (names
@@ -8,22 +8,29 @@ read as ``NAME`` where the keyword cannot appear (a predicate may be called ``do
 ``:keyword`` as ``KEYWORD`` where only a requirement flag fits (``:constraints`` is both), and an
 unknown ``:keyword`` close to one the parser accepts (``:parameter``) is read as that keyword
 with a warning.
+
+:class:`BlockLexer` holds that logic without Lark (the integer driver of
+:mod:`hddl.parsing.driver` uses it on every parse); :class:`TokenLexer`, the same lexer as a Lark
+``Lexer`` subclass for Lark's own driver, lives in :mod:`hddl.parsing.lark_build` (it imports
+Lark) and is importable from here as before.
 """
 
 from __future__ import annotations
 
-import difflib
 import re
 from bisect import bisect_left
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from itertools import accumulate, repeat
 from operator import add, sub
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
-from lark.lexer import Lexer, LexerState
+if TYPE_CHECKING:  # pragma: no cover
+    from lark.lexer import LexerState
 
-__all__ = ["TOKEN_RE", "Block", "Tok", "TokenLexer", "Tokens", "tokenize"]
+    from .lark_build import TokenLexer
+
+__all__ = ["TOKEN_RE", "Block", "BlockLexer", "Tok", "TokenLexer", "Tokens", "tokenize"]
 
 #: a '-' glued to the word after it (``?x -Type``) and a '=' glued to a variable (``(=?x ?y)``)
 #: are tokens of their own, as in PANDA's lexer (``src/hddl-token.l``: '-' and '=' are
@@ -122,17 +129,14 @@ class Block:
     index: int = field(default=-1)
 
 
-class TokenLexer(Lexer):
-    """The Lark lexer over a :class:`Block` (pass the block as the text to ``Lark.parse``)."""
+class BlockLexer:
+    """The lexer over a :class:`Block`, given the grammar's keywords (the lower-cased text of
+    each string terminal -> its terminal name); Lark-free.  :meth:`lex` is what Lark's driver
+    calls (through :class:`TokenLexer`); the integer driver calls :meth:`base_type` and
+    :meth:`adapt` itself."""
 
-    __future_interface__ = 2
-
-    def __init__(self, lexer_conf: Any) -> None:
-        self.keywords: dict[str, str] = {}
-        for t in lexer_conf.terminals:
-            pattern = t.pattern
-            if type(pattern).__name__ == "PatternStr":
-                self.keywords[pattern.value.lower()] = t.name
+    def __init__(self, keywords: dict[str, str]) -> None:
+        self.keywords: dict[str, str] = dict(keywords)
         self.word_keywords = frozenset(
             n for v, n in self.keywords.items() if v[0].isalpha()
         )
@@ -203,6 +207,8 @@ class TokenLexer(Lexer):
             if "KEYWORD" in accepts:
                 return "KEYWORD"
             options = {self.colon_keywords[a]: a for a in accepts if a in self.colon_keywords}
+            import difflib  # only for a ':keyword' the state does not take
+
             match = difflib.get_close_matches(v.lower(), list(options), n=2, cutoff=0.8)
             if len(match) == 1 or (match and _prefix_related(v.lower(), match[0])):
                 if block.on_typo is not None:
@@ -217,3 +223,12 @@ def _prefix_related(a: str, b: str) -> bool:
 
 #: token types never adapted to the parser state
 _FIXED = frozenset({"LPAR", "RPAR", "VAR", "NAME"})
+
+
+def __getattr__(name: str) -> Any:
+    # TokenLexer subclasses Lark's Lexer, so it is defined where Lark is imported
+    if name == "TokenLexer":
+        from .lark_build import TokenLexer
+
+        return TokenLexer
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

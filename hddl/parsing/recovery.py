@@ -36,7 +36,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from .. import codes
-from .driver import NoParse, driver_for
+from .driver import NoParse
 from .lexer import Block, Tokens
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -174,7 +174,7 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
     if isinstance(x, int):
         # a keyword left out (a method's `:task`, a task's `:parameters`): inserted where the
         # parser accepts keywords, each tried (the search keeps one only if it alone fits)
-        words = r.lark.parser.lexer.colon_keywords
+        words = r.lexer.colon_keywords
         for name in sorted(expected):
             word = words.get(name)
             if word is not None:
@@ -258,7 +258,7 @@ def _parse(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> tuple[Any, int
     mark = len(r.diagnostics)
     r.builder.context = r.form_context(i)
     try:
-        driver = driver_for(r.lark)
+        driver = r.driver
         return driver.parse(Block(sub, 0, len(sub.values), a.close, close_at), rule), -1, set()
     except NoParse as e:
         del r.diagnostics[mark:]

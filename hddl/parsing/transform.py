@@ -1,4 +1,4 @@
-"""The Lark transformer, applied inside the LALR parser: grammar rules to AST nodes.
+"""The rule callbacks, applied inside the LALR parser: grammar rules to AST nodes.
 
 One instance is built with the parser (once per process); the file being parsed is given by
 :meth:`Builder.begin` (spans need its line index).  Declarations come out as AST nodes; the
@@ -12,8 +12,6 @@ from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
-
-from lark import Transformer
 
 from .. import ast as A
 from .. import codes
@@ -129,11 +127,14 @@ _NETWORK_KEYS = {
 }
 
 
-class Builder(Transformer[Any, Any]):
-    """Rule callbacks of the grammar (method name = rule or alias name)."""
+class Builder:
+    """Rule callbacks of the grammar (method name = rule or alias name).
+
+    Lark takes it as its ``transformer`` (it looks the callbacks up by name, as for a
+    ``lark.Transformer``, which it is not: importing Lark is left to the parsers that need it).
+    """
 
     def __init__(self) -> None:
-        super().__init__(visit_tokens=False)
         self.span: Callable[[int, int], Span] = _make_spanner(Source(""))
         self.diagnostics: list[Diagnostic] = []
         self.context: str | None = None
@@ -141,6 +142,13 @@ class Builder(Transformer[Any, Any]):
     def begin(self, source: Source, diagnostics: list[Diagnostic]) -> None:
         self.span = _make_spanner(source)
         self.diagnostics = diagnostics
+
+    def __default__(self, data: Any, children: list[Any], meta: Any) -> Any:
+        """A rule without a callback here (the helper rules of an untuned parser): a Lark
+        ``Tree``, as ``lark.Transformer.__default__`` makes."""
+        from lark import Tree
+
+        return Tree(data, children, meta)
 
     # ---------------------------------------------------------------- helpers
 
