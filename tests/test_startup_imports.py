@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import os
 import pickle
 import random
 import subprocess
@@ -34,12 +35,12 @@ PROBLEM = """(define (problem p) (:domain d) (:objects a - thing)
 HEAVY = ("networkx", "pydantic", "lark", "numpy", "scipy", "cv2", "httpx")
 
 
-def fresh(code: str, tmp: Path) -> tuple[set[str], str]:
-    """Run `code` in a fresh interpreter (cwd `tmp`): the modules it imported and its stdout.
-    `code` leaves its output in the variable ``out``."""
+def fresh(code: str, tmp: Path, env: dict[str, str] | None = None) -> tuple[set[str], str]:
+    """Run `code` in a fresh interpreter (cwd `tmp`, environment `env`): the modules it
+    imported and its stdout.  `code` leaves its output in the variable ``out``."""
     wrapper = f"{code}\nimport json, sys\nprint(json.dumps({{'modules': sorted(sys.modules), 'out': str(out)}}))\n"
     proc = subprocess.run([sys.executable, "-c", wrapper], cwd=tmp, capture_output=True, text=True,
-                          timeout=120, check=False)
+                          timeout=120, check=False, env=env)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout.strip().splitlines()[-1])
     return set(doc["modules"]), doc["out"]
@@ -109,6 +110,25 @@ def test_hddl_check_imports_neither_networkx_nor_pydantic_nor_the_planner(tmp_pa
     assert out.split("|", 1)[0] in ("0", "1"), out
     assert "d.hddl" in out or out.startswith("0|")
     assert loaded(modules, "networkx", "pydantic", "hddl.planner", "hddl.view", "hddl.lsp") == []
+
+
+def test_hddl_check_with_a_warm_parser_cache_imports_no_lark(tmp_path: Path) -> None:
+    """The parser's plain tables come from the per-user cache (hddl/parsing/tables.py): a valid
+    domain is checked without importing Lark; the first run (cold cache) builds them with Lark.
+    A syntax error loads Lark for its diagnostic."""
+    (tmp_path / "d.hddl").write_text(DOMAIN, encoding="utf-8")
+    (tmp_path / "bad.hddl").write_text(DOMAIN.replace("(:task finish", "(:task finish ?x"), encoding="utf-8")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    env.pop("HDDL_NO_PARSER_CACHE", None)
+    code = cli("hddl.cli", ["check", "d.hddl"])
+    cold, cold_out = fresh(code, tmp_path, env)
+    warm, warm_out = fresh(code, tmp_path, env)
+    assert "lark" in cold and list((tmp_path / "xdg" / "hddl").glob("tables-*.marshal"))
+    assert warm_out == cold_out and warm_out.split("|", 1)[0] in ("0", "1"), warm_out
+    assert loaded(warm, *HEAVY, "hddl.parsing.lark_build", "hddl.parsing.syntax_errors", "regex") == []
+    bad, bad_out = fresh(cli("hddl.cli", ["check", "bad.hddl"]), tmp_path, env)
+    assert bad_out.startswith("1|") and "H001" in bad_out, bad_out
+    assert "lark" in bad
 
 
 def test_hddl_plan_imports_neither_networkx_nor_pydantic(tmp_path: Path) -> None:
