@@ -18,6 +18,7 @@ import pytest
 
 import hddl
 from hddl.parsing import cache, core, tables
+from hddl.parsing.transform import Builder
 
 ROOT = Path(__file__).resolve().parent.parent
 ERRORS = sorted((ROOT / "tests" / "fixtures" / "parse" / "errors").iterdir())
@@ -159,7 +160,7 @@ def test_corrupt_or_stale_tables_are_rebuilt_and_replaced(xdg: Path, kind: str,
     again = core._load_parser()
     assert again.origin == "built"
     assert _tables_files(xdg) == [path]  # replaced in place, no temporary file left
-    assert _payload(path)[1] == tables.identity(core.grammar_text(), dir(core.Builder))
+    assert _payload(path)[1] == tables.identity(core.grammar_text(), dir(Builder))
     assert core._load_parser().origin == "cache"
     monkeypatch.setattr(core, "_PARSER", again)
     d = hddl.parse_domain("(define (domain d) (:predicates (p ?x)) (:action a :parameters (?x)))")
@@ -169,7 +170,7 @@ def test_corrupt_or_stale_tables_are_rebuilt_and_replaced(xdg: Path, kind: str,
 
 def test_the_identity_follows_grammar_lark_python_and_callbacks(monkeypatch: pytest.MonkeyPatch) -> None:
     g = core.grammar_text()
-    names = dir(core.Builder)
+    names = dir(Builder)
     a = tables.identity(g, names)
     assert a is not None and a.endswith(g)
     assert tables.identity(g, names) == a
@@ -231,10 +232,10 @@ def test_a_callback_of_an_unknown_shape_is_run_but_not_stored(xdg: Path, monkeyp
 def test_tables_file_name_and_format(xdg: Path) -> None:
     core._load_parser()
     [path] = _tables_files(xdg)
-    ident = tables.identity(core.grammar_text(), dir(core.Builder))
+    ident = tables.identity(core.grammar_text(), dir(Builder))
     assert ident is not None
     assert cache.tables_file(ident) == path
-    magic, stored, crc, payload = _payload(path)
+    _magic, stored, crc, payload = _payload(path)
     assert stored == ident and zlib.crc32(payload) == crc
     assert cache.read_tables(ident) == payload
     assert cache.read_tables(ident + "x") is None
