@@ -7,7 +7,6 @@ Diagnostics are returned, not raised.  The only exception that carries them is
 from __future__ import annotations
 
 import enum
-import json
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -221,6 +220,8 @@ class Report:
         return "\n".join(out)
 
     def to_json(self) -> str:
+        import json
+
         return json.dumps(
             {
                 "ok": self.ok,

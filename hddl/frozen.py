@@ -10,7 +10,10 @@ every class (``__init__``, ``__repr__``, ``__eq__``, ``__hash__``, ``__setattr__
 ``FrozenInstanceError`` on assignment, ``__post_init__``, pickling and ``copy`` -- but lets the
 standard library do only the part that compiles nothing, and generates ``__init__``,
 ``__repr__``, ``__eq__`` and ``__hash__`` of all classes made so far in one compilation, the
-first time one of them is needed (usually the first node created).
+first time one of them is needed (usually the first node created).  That compilation (about
+10 ms for the AST's classes) is itself kept in the per-user cache (:mod:`hddl.usercache`): the
+code object, ``marshal``-ed under the generated source text and the Python version, is read
+back instead of compiled (written, as Python writes bytecode, unless ``sys.dont_write_bytecode``).
 
 Modules use it under the standard name, so the type checker still sees the standard decorator::
 
@@ -63,7 +66,13 @@ class _Prototype:
     """A standard frozen, slotted dataclass: its ``__dataclass_params__`` describe ours."""
 
 
+@dataclasses.dataclass(slots=True)
+class _MutablePrototype:
+    """A standard slotted dataclass (not frozen): its ``__dataclass_params__`` describe ours."""
+
+
 _PARAMS = _Prototype.__dataclass_params__  # type: ignore[attr-defined]
+_MUTABLE_PARAMS = _MutablePrototype.__dataclass_params__  # type: ignore[attr-defined]
 _GENERATED = ("__init__", "__repr__", "__eq__", "__hash__")
 _LOCK = threading.Lock()
 _pending: list[type] = []
@@ -82,27 +91,37 @@ _HAS_FACTORY = _HasFactory()
 
 @dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field, dataclasses.Field))
 def dataclass(cls: C | None = None, /, *, frozen: bool = False, slots: bool = False) -> Any:
-    """``dataclasses.dataclass(frozen=True, slots=True)``, made cheaply (see the module).
+    """``dataclasses.dataclass(frozen=True, slots=True)`` or ``dataclasses.dataclass(slots=True)``,
+    made cheaply (see the module).
 
-    Only that combination is supported: anything else is a ``TypeError``.
+    Only these two are supported: anything else is a ``TypeError``.  A slotted dataclass that
+    is not frozen is as the standard library makes it: its fields are assigned as attributes,
+    it compares by its fields, it is unhashable unless it defines ``__hash__``, and its repr
+    guards against a cycle.
     """
-    if not (frozen and slots):
-        raise TypeError("hddl.frozen.dataclass makes frozen, slotted dataclasses only: "
-                        "pass frozen=True, slots=True")
+    if not slots:
+        raise TypeError("hddl.frozen.dataclass makes slotted dataclasses only: pass slots=True "
+                        "(and frozen=True for a frozen one)")
 
     def wrap(c: C) -> C:
-        return _make(c)
+        return _make(c, frozen)
 
     return wrap if cls is None else wrap(cls)
 
 
-def _make(cls: C) -> C:
+def _make(cls: C, frozen: bool = True) -> C:
     for name in ("__setattr__", "__delattr__"):
-        if name in cls.__dict__:  # as the standard library refuses
+        if frozen and name in cls.__dict__:  # as the standard library refuses
             raise TypeError(f"Cannot overwrite attribute {name} in class {cls.__name__}")
     # a class with its own __eq__ has __hash__ = None in its body: the standard library still
     # adds the fields' hash to a frozen class then, and so does this
     own = {name for name in _GENERATED if cls.__dict__.get(name) is not None}
+    # not frozen: unhashable, unless the class defines __hash__ itself (the standard library's
+    # rule: a `__hash__ = None` that comes with an own __eq__ is not an explicit hash)
+    d = cls.__dict__
+    explicit_hash = "__hash__" in d and not (d["__hash__"] is None and "__eq__" in d)
+    if not frozen:
+        own.add("__hash__")
     undocumented = cls.__dict__.get("__doc__") is None
     if undocumented:
         # else the standard library would compute the doc from inspect.signature (slow), and
@@ -115,12 +134,18 @@ def _make(cls: C) -> C:
     if any("InitVar" in str(f.type) for n, f in out.__dataclass_fields__.items() if n not in names):
         raise TypeError(f"{cls.__name__}: InitVar fields are not supported by hddl.frozen.dataclass")
     out._hddl_fields = names
-    out.__dataclass_params__ = _PARAMS
-    out.__setattr__ = _frozen_setattr
-    out.__delattr__ = _frozen_delattr
-    if "__getstate__" not in cls.__dict__:
-        out.__getstate__ = _getstate
-        out.__setstate__ = _setstate
+    out._hddl_frozen = frozen
+    if frozen:
+        out.__dataclass_params__ = _PARAMS
+        out.__setattr__ = _frozen_setattr
+        out.__delattr__ = _frozen_delattr
+        if "__getstate__" not in cls.__dict__:
+            out.__getstate__ = _getstate
+            out.__setstate__ = _setstate
+    else:
+        out.__dataclass_params__ = _MUTABLE_PARAMS
+        if not explicit_hash:
+            out.__hash__ = None
     out._hddl_own = frozenset(own)  # the methods the class defines itself: not generated
     for name in _GENERATED:
         if name not in own:
@@ -171,7 +196,7 @@ def finish() -> None:
         try:
             for i, cls in enumerate(classes):
                 lines.extend(_source(i, cls, namespace))
-            exec(compile("\n".join(lines), f"<hddl.frozen: {len(classes)} classes>", "exec"), namespace)
+            exec(_compiled("\n".join(lines), f"<hddl.frozen: {len(classes)} classes>", len(classes)), namespace)
         except BaseException:
             _pending[:0] = classes  # not half made: the next use raises again, no endless retry
             raise
@@ -186,9 +211,55 @@ def finish() -> None:
                 if name == "__init__":
                     fn.__annotations__ = {f.name: f.type for f in dataclasses.fields(cls) if f.init}
                     fn.__annotations__["return"] = None
+                if name == "__repr__" and not cls._hddl_frozen:  # type: ignore[attr-defined]
+                    import reprlib
+
+                    fn = reprlib.recursive_repr()(fn)  # '...' for a cycle, as the standard library
                 setattr(cls, name, fn)
             if cls._hddl_undocumented:  # type: ignore[attr-defined]
                 cls.__doc__ = cls.__name__ + _signature(cls)
+
+
+#: a compilation of fewer classes (a test's, a notebook's) is not worth a file of its own
+_CACHE_FROM = 4
+_CACHE_MAGIC = "hddl-frozen-code-1"
+
+
+def _compiled(source: str, filename: str, classes: int) -> Any:
+    """``compile(source, filename, "exec")``, read from the per-user cache where it is there
+    (the file holds the source and the Python version it was compiled from: anything else, or
+    a file that cannot be read, is compiled again)."""
+    if classes < _CACHE_FROM:
+        return compile(source, filename, "exec")
+    import marshal
+    import sys
+
+    from .usercache import cache_dir
+
+    path = None
+    d = cache_dir()
+    if d is not None:
+        import zlib
+
+        path = d / f"frozen-{zlib.crc32(source.encode('utf-8', 'surrogatepass')):08x}.marshal"
+        try:
+            with open(path, "rb") as f:
+                got = marshal.loads(f.read())
+            magic, tag, name, text, code = got
+            if (magic, tag, name, text) == (_CACHE_MAGIC, sys.implementation.cache_tag, filename, source):
+                return code
+        except Exception:  # missing, corrupt, another Python's: compiled below (and replaced)
+            pass
+    code = compile(source, filename, "exec")
+    if path is not None and not sys.dont_write_bytecode:
+        import contextlib
+
+        from .usercache import atomic_write_bytes
+
+        # a read-only or full disk: compiled every time
+        with contextlib.suppress(OSError, ValueError):
+            atomic_write_bytes(path, marshal.dumps((_CACHE_MAGIC, sys.implementation.cache_tag, filename, source, code)))
+    return code
 
 
 def _signature(cls: type) -> str:
@@ -241,7 +312,10 @@ def _source(i: int, cls: type, namespace: dict[str, Any]) -> list[str]:
                 value = f"_f{i}_{f.name}()"
             else:
                 continue
-            body.append(f"    _set(self, {f.name!r}, {value})")
+            if cls._hddl_frozen:  # type: ignore[attr-defined]
+                body.append(f"    _set(self, {f.name!r}, {value})")
+            else:
+                body.append(f"    self.{f.name} = {value}")
         if hasattr(cls, "__post_init__"):
             body.append("    self.__post_init__()")
         params = ", ".join(["self", *positional, *(["*", *keyword] if keyword else [])])

@@ -124,7 +124,7 @@ def test_failed_write_leaves_no_temporary_file(xdg: Path, monkeypatch: pytest.Mo
     def full(src: str, dst: str) -> None:
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr("hddl.parsing.cache.os.replace", full)
+    monkeypatch.setattr("os.replace", full)
     core.build_parser()
     assert core.PARSER_ORIGIN == "built-unstored"
     assert _cache_files(xdg) == []

@@ -15,6 +15,7 @@ import random
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import networkx as nx
 import pytest
@@ -230,7 +231,7 @@ def test_frozen_dataclass_supports_defaults_factories_keywords_and_post_init() -
 
 
 def test_frozen_dataclass_refuses_what_it_does_not_make() -> None:
-    with pytest.raises(TypeError, match="frozen, slotted"):
+    with pytest.raises(TypeError, match="slotted dataclasses only"):
         frozen_dataclass(frozen=True)
     with pytest.raises(TypeError, match="Cannot overwrite attribute __setattr__"):
 
@@ -240,6 +241,76 @@ def test_frozen_dataclass_refuses_what_it_does_not_make() -> None:
 
             def __setattr__(self, name: str, value: object) -> None:
                 pass
+
+
+@pytest.mark.parametrize("make", [dataclasses.dataclass, frozen_dataclass], ids=["stdlib", "hddl.frozen"])
+def test_slotted_mutable_dataclass_is_as_the_standard_library_makes_it(make: Any) -> None:
+    """``hddl.frozen.dataclass(slots=True)`` (not frozen): each behaviour checked on the standard
+    library's class and on ours alike."""
+
+    @make(slots=True)
+    class Cell:
+        value: int
+        items: list[Any] = dataclasses.field(default_factory=list)
+        note: str = dataclasses.field(default="", compare=False)
+
+        def __post_init__(self) -> None:
+            self.value += 0
+
+    new: Any = Cell  # the checker does not see `make` as a dataclass decorator
+    c = new(1)
+    c.items.append(c)  # a cycle: the repr says '...'
+    c.value = 5  # not frozen
+    assert repr(c).endswith("Cell(value=5, items=[...], note='')")
+    assert c == new(5, [c]) and c != new(5) and new(1, note="a") == new(1)
+    assert Cell.__hash__ is None  # eq without frozen: unhashable
+    with pytest.raises(TypeError):
+        hash(c)
+    with pytest.raises(AttributeError):
+        c.extra = 1  # type: ignore[attr-defined]
+    assert Cell.__slots__ == ("value", "items", "note") and Cell.__match_args__ == ("value", "items", "note")
+    assert not Cell.__dataclass_params__.frozen and Cell.__dataclass_params__.eq  # type: ignore[attr-defined]
+    d = new(2, [3])
+    assert copy.deepcopy(d) == d and dataclasses.replace(d, value=3) == new(3, [3])
+    assert dataclasses.asdict(d) == {"value": 2, "items": [3], "note": ""}
+    assert Cell.__doc__ == "Cell(value: 'int', items: 'list[Any]' = <factory>, note: 'str' = '')"
+
+    @make(slots=True)
+    class Keyed:
+        k: int
+
+        def __hash__(self) -> int:
+            return self.k
+
+    assert hash(Keyed(7)) == 7  # type: ignore[call-arg]  # its own hash is kept
+
+
+def test_generated_code_is_cached_and_a_bad_file_compiled_again(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    from hddl import frozen
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    monkeypatch.delenv("HDDL_NO_PARSER_CACHE", raising=False)
+    monkeypatch.setattr(sys, "dont_write_bytecode", False)
+    source = "\n".join(f"def _init_{i}(self):\n    return {i}" for i in range(frozen._CACHE_FROM))
+    code = frozen._compiled(source, "<test>", frozen._CACHE_FROM)
+    [path] = (tmp_path / "xdg" / "hddl").glob("frozen-*.marshal")
+    again = frozen._compiled(source, "<test>", frozen._CACHE_FROM)
+    assert again == code and again is not code  # read back, not compiled
+    ns: dict[str, Any] = {}
+    exec(again, ns)
+    assert ns["_init_1"](None) == 1
+    for bad in (b"", b"\x00garbage", path.read_bytes()[:40]):
+        path.write_bytes(bad)
+        assert frozen._compiled(source, "<test>", frozen._CACHE_FROM) == code
+        assert frozen._compiled(source, "<test>", frozen._CACHE_FROM) == code  # the file replaced
+    other = source.replace("return 1", "return 11")
+    assert frozen._compiled(other, "<test>", frozen._CACHE_FROM) != code
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)
+    for p in (tmp_path / "xdg" / "hddl").glob("frozen-*.marshal"):
+        p.unlink()
+    assert frozen._compiled(source, "<test>", frozen._CACHE_FROM) == code
+    assert list((tmp_path / "xdg" / "hddl").glob("frozen-*.marshal")) == []  # as Python's bytecode
 
 
 # --------------------------------------------------------------------------------------------

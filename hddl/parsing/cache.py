@@ -9,8 +9,8 @@ source: a cache file is keyed by the SHA-256 of the grammar text, the Lark versi
 version and the options, so editing the grammar or upgrading Lark simply builds (and stores) a
 new one.
 
-Where: ``$XDG_CACHE_HOME/hddl`` when ``XDG_CACHE_HOME`` is an absolute path, else
-``~/.cache/hddl``; ``HDDL_NO_PARSER_CACHE=1`` turns the cache off.  Files are written
+Where: :func:`hddl.usercache.cache_dir` — ``$XDG_CACHE_HOME/hddl`` when ``XDG_CACHE_HOME`` is an
+absolute path, else ``~/.cache/hddl``; ``HDDL_NO_PARSER_CACHE=1`` turns the cache off.  Files are written
 atomically (a temporary file in the same directory, then ``os.replace``), so a reader never
 sees half a file.  Whatever goes wrong — no home directory, a read-only or full disk, a corrupt
 or truncated file, a Lark that cannot read it — the parser is built as without a cache, and a
@@ -26,13 +26,14 @@ file replaced).
 
 from __future__ import annotations
 
-import contextlib
 import marshal
-import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from ..usercache import atomic_write_bytes as _atomic_write
+from ..usercache import cache_dir
 
 __all__ = ["cache_dir", "cache_file", "cached_lark", "read_tables", "tables_file", "write_tables"]
 
@@ -40,19 +41,6 @@ __all__ = ["cache_dir", "cache_file", "cached_lark", "read_tables", "tables_file
 FORMAT = "hddl-parser-cache-1"
 _MAGIC = b"hddl-lark-cache\n"
 _TABLES_MAGIC = "hddl-tables-cache-1"
-
-
-def cache_dir() -> Path | None:
-    """The per-user cache directory (``None`` when caching is off or no home is known)."""
-    if os.environ.get("HDDL_NO_PARSER_CACHE", "").strip() not in ("", "0"):
-        return None
-    xdg = os.environ.get("XDG_CACHE_HOME", "")
-    if xdg and os.path.isabs(xdg):
-        return Path(xdg) / "hddl"
-    try:
-        return Path.home() / ".cache" / "hddl"
-    except (RuntimeError, KeyError, OSError):  # no home directory (some containers)
-        return None
 
 
 def _key(grammar: str, options: dict[str, Any]) -> str:
@@ -103,22 +91,6 @@ def _write(path: Path, key: bytes, lark: Any) -> None:
     buf.write(_MAGIC + key + b"\n")
     lark.save(buf, exclude_options=("transformer",))
     _atomic_write(path, buf.getvalue())
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """``data`` in ``path`` all or nothing: a temporary file beside it, then ``os.replace``."""
-    import tempfile
-
-    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def cached_lark(

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import marshal
 import os
-import re
 import sys
 from collections.abc import Callable
 from types import CodeType
@@ -319,7 +318,6 @@ def _filter_source(rules: list[tuple[int, int, str, bool, Spec]]) -> str:
 
 # ------------------------------------------------------------------------------ the cache key
 
-_VERSION_RE = re.compile(r"""^__version__\s*(?::\s*str\s*)?=\s*['"]([^'"]+)['"]""", re.M)
 #: the modules whose code decides what the tables hold (their bytes are part of the identity)
 _CODE = ("tables.py", "lark_build.py")
 
@@ -365,8 +363,19 @@ def _lark_identity() -> str | None:
     try:
         st = os.stat(path)
         with open(path, encoding="utf-8") as f:
-            m = _VERSION_RE.search(f.read())
+            text = f.read()
     except (OSError, UnicodeDecodeError):
         return None
-    version = m.group(1) if m else "?"
-    return f"{version} {os.path.abspath(path)} {st.st_size} {st.st_mtime_ns}"
+    return f"{_version_in(text)} {os.path.abspath(path)} {st.st_size} {st.st_mtime_ns}"
+
+
+def _version_in(text: str) -> str:
+    """The ``__version__ = "X"`` (or ``__version__: str = "X"``) of a module's source, else
+    ``"?"`` (the file's size and time still tell versions apart)."""
+    for line in text.splitlines():
+        if line.startswith("__version__"):
+            _, _, value = line.partition("=")
+            value = value.strip()
+            if len(value) >= 2 and value[0] in "'\"" and value[-1] == value[0]:
+                return value[1:-1]
+    return "?"

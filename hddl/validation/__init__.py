@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import traceback
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -125,6 +124,8 @@ def _guard(diagnostics: list[Diagnostic], stage: str, fn: Callable[[], None]) ->
     try:
         fn()
     except Exception as e:  # the validator never raises on input, even on its own bugs
+        import traceback
+
         last = traceback.extract_tb(e.__traceback__)[-1]
         diagnostics.append(
             codes.make(

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import os
 import sys
 
@@ -170,6 +169,8 @@ def run(args: argparse.Namespace) -> int:
 
     floor = Severity.WARNING if args.quiet else Severity(args.severity)
     if args.format == "json":
+        import json
+
         doc = json.loads(report.to_json())
         doc["diagnostics"] = [d for d in doc["diagnostics"] if Severity(d["severity"]).rank <= floor.rank]
         if verdicts:

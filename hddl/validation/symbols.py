@@ -12,7 +12,6 @@ name wins; duplicates are reported by :mod:`hddl.validation.names`.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -47,6 +46,8 @@ def suggest(name: str, candidates: Iterable[str]) -> str | None:
     by_key: dict[str, str] = {}
     for c in cands:
         by_key.setdefault(key(c), c)
+    import difflib  # only where a name is unknown
+
     close = difflib.get_close_matches(key(name), list(by_key), n=3, cutoff=0.6)
     if not close:
         return None
