@@ -20,10 +20,15 @@ H9xx     plans, verification, external tools
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from .diagnostics import Diagnostic, Related, Severity
 from .source import Span
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from .frozen import dataclass
 
 __all__ = ["CODES", "CodeInfo", "make", "markdown"]
 

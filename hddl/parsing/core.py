@@ -20,7 +20,7 @@ from __future__ import annotations
 import gc
 import threading
 from bisect import bisect_left, bisect_right
-from dataclasses import dataclass, field
+from dataclasses import field
 from itertools import accumulate, compress, repeat
 from typing import TYPE_CHECKING, Any, cast
 
@@ -41,8 +41,12 @@ from .tables import Tables
 from .transform import Builder, Section
 
 if TYPE_CHECKING:  # pragma: no cover
+    from dataclasses import dataclass
+
     from lark import Lark
     from lark.exceptions import UnexpectedToken
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["Parsed", "Parser", "grammar_text", "lark_parser", "parse_source", "parser"]
 

@@ -20,15 +20,19 @@ from __future__ import annotations
 import re
 from bisect import bisect_left
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import field
 from itertools import accumulate, repeat
 from operator import add, sub
 from typing import TYPE_CHECKING, Any, cast
 
 if TYPE_CHECKING:  # pragma: no cover
+    from dataclasses import dataclass
+
     from lark.lexer import LexerState
 
     from .lark_build import TokenLexer
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["TOKEN_RE", "Block", "BlockLexer", "Tok", "TokenLexer", "Tokens", "tokenize"]
 

@@ -10,14 +10,18 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import ast as A
 from .. import codes
 from ..diagnostics import Diagnostic
 from ..source import Source, Span
 from .lexer import Tok
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["Builder", "Section"]
 

@@ -6,10 +6,15 @@ Shared by the embedded planner and the external backends, so callers never care 
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import field
+from typing import TYPE_CHECKING, Any
 
 from ..ast import Plan
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["Insertion", "PlanResult", "PlanStats", "PlanStatus"]
 

@@ -31,14 +31,19 @@ import heapq
 import itertools
 import time
 from collections.abc import Generator, Iterator, Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol, TypeVar, Union
+from dataclasses import field
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar, Union
 
 from .grounding import GroundModel
 from .heuristic import StateAware, min_actions
 from .limits import Limits, Stop
 from .symmetry import Symmetry
 from .tabled import tabled_search
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["Limits", "Outcome", "SearchResult", "Stop", "search"]
 

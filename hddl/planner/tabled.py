@@ -31,7 +31,7 @@ import heapq
 import itertools
 import time
 from collections.abc import Generator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import TYPE_CHECKING
 
 from .grounding import GroundModel
@@ -39,7 +39,11 @@ from .heuristic import closed_over_methods
 from .symmetry import Symmetry
 
 if TYPE_CHECKING:
+    from dataclasses import dataclass
+
     from .search import Limits, Op, SearchResult
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["Tables", "tabled_search"]
 

@@ -5,13 +5,19 @@ from __future__ import annotations
 
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import field
+from typing import TYPE_CHECKING
 
 from .. import codes
 from ..ast import Domain, Parameter, Problem
 from ..diagnostics import Diagnostic, Related, Severity
 from ..source import Source, Span
 from .symbols import Symbols
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["Checker", "Scope", "related"]
 

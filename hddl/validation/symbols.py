@@ -13,7 +13,8 @@ name wins; duplicates are reported by :mod:`hddl.validation.names`.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import field
+from typing import TYPE_CHECKING
 
 from ..ast import (
     Action,
@@ -30,6 +31,11 @@ from ..ast import (
     type_names,
 )
 from ..source import Span
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["OBJECT", "Symbols", "suggest"]
 

@@ -4,11 +4,17 @@ parameters are reported as information."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
+from typing import TYPE_CHECKING
 
 from ..ast import Parameter, Term, Var, key
 from .context import Checker, Scope
 from .symbols import suggest
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
 
 __all__ = ["Frame", "check_unused", "term_types"]
 

@@ -11,13 +11,18 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ... import ast
 from ...ast import key
 from ..limits import Limits
 from .formulas import _effect_atoms
 from .model import GroundError
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ...frozen import dataclass
 
 # a term compiled against a variable list: ("v", index) or ("c", object index)
 CTerm = tuple[str, int]

@@ -5,7 +5,7 @@ when that explodes, top-down (from the initial network's task instances)."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ... import ast
 from ...ast import key
@@ -13,6 +13,11 @@ from ..limits import Limits
 from .core import CTerm, _Grounder, _Literal, _Relation
 from .formulas import _formula_vars, _Instantiator, _positive_atoms
 from .model import GF, TOP_NAME, GroundError
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ...frozen import dataclass
 
 
 def _network_preds(

@@ -6,10 +6,15 @@ Facts are interned to bit positions; a state is a Python ``int`` used as a bitse
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Union
+from dataclasses import field
+from typing import TYPE_CHECKING, Any, Union
 
 from ...source import Span
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ...frozen import dataclass
 
 
 class GroundError(Exception):

@@ -5,12 +5,17 @@ of its precondition predicates gained facts)."""
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ... import ast
 from ...ast import key
 from .core import CTerm, _Grounder, _Literal, _Relation
 from .formulas import _effect_atoms_with_forall, _positive_atoms
+
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ...frozen import dataclass
 
 
 @dataclass(slots=True)
