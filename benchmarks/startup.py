@@ -16,8 +16,10 @@ shell, a time limit on each), after one warm-up run that is not counted.  Rows:
   for ``import hddl.ast`` (the AST's classes, which ``import hddl`` no longer loads);
 - ``hddl --help``, ``vision2htn --help`` (the console scripts beside this Python),
   ``hddl check`` on a 10 KB domain (IPC 2020 ``partial-order/Rover/domain.hddl``, 9.9 KB);
-- ``lark_parser()`` — building the process-wide Lark parser in a fresh process
-  (:func:`hddl.parsing.core.lark_parser`, imports excluded), reported on its own;
+- ``lark_parser()`` — the process-wide Lark parser in a fresh process
+  (:func:`hddl.parsing.core.lark_parser`: read from Lark's cache, imports excluded), reported on
+  its own; ``parser()`` — the process-wide parser as every command gets it
+  (:func:`hddl.parsing.core.parser`: the plain tables read from the cache, no Lark);
 - ``hddl plan D P --timeout T`` on each problem of :mod:`plan_ipc`'s sample (3 problems of each
   of 9 domains) and, where ``pandaPIparser``, ``pandaPIgrounder`` and ``pandaPIengine`` are all
   on PATH, PANDA's chain on the same problem (:func:`hddl.backends.panda.plan`, the wall-clock
@@ -25,7 +27,12 @@ shell, a time limit on each), after one warm-up run that is not counted.  Rows:
 
 The interpreter's ``site`` runs every ``.pth`` file of site-packages at start-up (on some machines
 one imports ``certifi``, not ours); the rows marked ``-S`` run the same command with ``python -S``
-and the normal ``sys.path`` passed in ``PYTHONPATH``, so they show the cost without ``site``.
+and the normal ``sys.path`` passed in ``PYTHONPATH``, so they show the cost without ``site``
+(``python -S -c pass``, ``import hddl``, ``hddl --help``, ``hddl check``).
+
+Every row also gives the median CPU time (user + system) of its processes, from
+``resource.getrusage(RUSAGE_CHILDREN)``: on a shared machine it moves less with the load than
+the wall time the goals are stated in.
 
 Bytecode: by default the children may write and read ``.pyc`` files (in a temporary
 ``PYTHONPYCACHEPREFIX`` that the warm-up run fills), as an installed package does;
@@ -78,7 +85,7 @@ PARSER_TIMER = (
     "import time, sys\n"
     "import hddl.parsing.core as core\n"
     "t = time.perf_counter()\n"
-    "core.lark_parser()\n"
+    "core.{function}()\n"
     "sys.stdout.write(repr(time.perf_counter() - t))\n"
 )
 CLI = "import sys\nfrom {module} import main\nsys.exit(main())\n"
@@ -95,6 +102,8 @@ class Measure:
     inner: list[float] = field(default_factory=list)
     returncodes: list[int | None] = field(default_factory=list)
     error: str = ""
+    #: CPU seconds (user + system) of each counted run
+    cpu: list[float] = field(default_factory=list)
 
     @property
     def median(self) -> float | None:
@@ -104,21 +113,35 @@ class Measure:
     def inner_median(self) -> float | None:
         return statistics.median(self.inner) if self.inner else None
 
+    @property
+    def cpu_median(self) -> float | None:
+        return statistics.median(self.cpu) if self.cpu else None
+
     def as_dict(self) -> dict[str, Any]:
         return {"name": self.name, "argv": self.argv, "times": self.times, "median": self.median,
-                "inner": self.inner, "inner_median": self.inner_median,
-                "returncodes": self.returncodes, "error": self.error}
+                "inner": self.inner, "inner_median": self.inner_median, "cpu": self.cpu,
+                "cpu_median": self.cpu_median, "returncodes": self.returncodes, "error": self.error}
 
 
-def run_timed(argv: Sequence[str], env: dict[str, str], timeout: float, cwd: Path) -> tuple[float, int | None, str]:
-    """Run `argv` once: (wall seconds, exit status or None when killed at `timeout`, stdout)."""
+def _children_cpu() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def run_timed(argv: Sequence[str], env: dict[str, str], timeout: float,
+              cwd: Path) -> tuple[float, int | None, str, float]:
+    """Run `argv` once: (wall seconds, exit status or None when killed at `timeout`, stdout,
+    CPU seconds of the process)."""
+    c0 = _children_cpu()
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(list(argv), env=env, cwd=cwd, stdin=subprocess.DEVNULL,
                               capture_output=True, text=True, timeout=timeout, check=False)
     except subprocess.TimeoutExpired:
-        return time.perf_counter() - t0, None, ""
-    return time.perf_counter() - t0, proc.returncode, proc.stdout
+        return time.perf_counter() - t0, None, "", 0.0
+    return time.perf_counter() - t0, proc.returncode, proc.stdout, _children_cpu() - c0
 
 
 def measure(name: str, argv: Sequence[str], *, env: dict[str, str], cwd: Path, repeat: int,
@@ -127,7 +150,7 @@ def measure(name: str, argv: Sequence[str], *, env: dict[str, str], cwd: Path, r
     killed or exits outside `ok` ends the row with an error (its times so far kept)."""
     m = Measure(name, list(argv))
     for i in range(repeat + 1):
-        seconds, rc, out = run_timed(argv, env, timeout, cwd)
+        seconds, rc, out, cpu = run_timed(argv, env, timeout, cwd)
         if rc is None or rc not in ok:
             m.error = f"killed after {timeout:g} s" if rc is None else f"exit status {rc}"
             m.returncodes.append(rc)
@@ -135,6 +158,7 @@ def measure(name: str, argv: Sequence[str], *, env: dict[str, str], cwd: Path, r
         if i == 0:
             continue  # warm-up: fills the bytecode cache and the OS file cache
         m.times.append(seconds)
+        m.cpu.append(cpu)
         m.returncodes.append(rc)
         if inner:
             try:
@@ -219,16 +243,21 @@ def startup_rows(args: argparse.Namespace, env: dict[str, str], cwd: Path) -> li
         measure("hddl --help (-S)", [py, "-S", "-c", CLI.format(module="hddl.cli"), "--help"],
                 env=bare, **common),
         measure("vision2htn --help", [*script("vision2htn"), "--help"], env=env, **common),
-        measure("lark_parser()", [py, "-c", PARSER_TIMER], env=env, inner=True, **common),
+        measure("lark_parser()", [py, "-c", PARSER_TIMER.format(function="lark_parser")], env=env,
+                inner=True, **common),
     ]
     check = corpus().resolve() / CHECK_DOMAIN
     if check.is_file():
         # exit 1 is "findings" (this domain has warnings only, but a stricter validator may say more)
-        rows.append(measure(f"hddl check {CHECK_DOMAIN} ({check.stat().st_size / 1000:.1f} KB)",
-                            [*script("hddl"), "check", str(check)], env=env, ok=frozenset({0, 1}),
+        name = f"hddl check {CHECK_DOMAIN} ({check.stat().st_size / 1000:.1f} KB)"
+        rows.append(measure(name, [*script("hddl"), "check", str(check)], env=env, ok=frozenset({0, 1}),
                             **common))
+        rows.append(measure(f"{name} (-S)", [py, "-S", "-c", CLI.format(module="hddl.cli"), "check", str(check)],
+                            env=bare, ok=frozenset({0, 1}), **common))
     else:
         rows.append(Measure(f"hddl check {CHECK_DOMAIN}", [], error=f"no file {check}"))
+    rows.append(measure("parser()", [py, "-c", PARSER_TIMER.format(function="parser")], env=env, inner=True,
+                        **common))
     return rows
 
 
@@ -259,34 +288,40 @@ def report(info: dict[str, Any], rows: list[Measure], plans: list[dict[str, Any]
     lines = [f"{info['date']}; {info['machine']}; load average {info.get('load')} at the start, "
              f"{info.get('load_end')} at the end; median of {info['repeat']} fresh processes; "
              f"bytecode {'not cached' if info['no_bytecode'] else 'cached'}.", "",
-             "| command | median (s) | in-process (s) | runs (s) |", "|---|---:|---:|---|"]
+             "| command | median (s) | CPU median (s) | in-process (s) | runs (s) |", "|---|---:|---:|---:|---|"]
     for m in rows:
         runs = ", ".join(f"{t:.3f}" for t in m.times) + (f" — {m.error}" if m.error else "")
-        lines.append(f"| `{m.name}` | {_s(m.median)} | {_s(m.inner_median)} | {runs} |")
+        lines.append(f"| `{m.name}` | {_s(m.median)} | {_s(m.cpu_median)} | {_s(m.inner_median)} | {runs} |")
     by = {m.name: m for m in rows}
+    checks = [m for m in rows if m.name.startswith("hddl check")]
+    check_row = checks[0] if checks else Measure("hddl check", [])
+    check_bare = checks[1] if len(checks) > 1 else Measure("hddl check (-S)", [])
     goals = [("`hddl --help` ≤ 0.1 s", by["hddl --help"].median, GOAL_HELP),
              ("`hddl --help` ≤ 0.1 s, without site (-S)", by["hddl --help (-S)"].median, GOAL_HELP),
              ("`import hddl` ≤ 50 ms, whole process", by["import hddl"].median, GOAL_IMPORT),
              ("`import hddl` ≤ 50 ms, whole process without site (-S)", by["import hddl (-S)"].median, GOAL_IMPORT),
              ("`import hddl` ≤ 50 ms, the import itself", by["import hddl"].inner_median, GOAL_IMPORT),
-             ("`hddl check` on 10 KB ≤ 0.25 s", rows[-1].median, GOAL_CHECK)]
+             ("`hddl check` on 10 KB ≤ 0.25 s", check_row.median, GOAL_CHECK),
+             ("`hddl check` on 10 KB ≤ 0.25 s, without site (-S)", check_bare.median, GOAL_CHECK)]
     if plans:
         chain = any(p["panda"]["status"] != NOT_AVAILABLE for p in plans)
-        lines += ["", "| problem | `hddl plan` median (s) | runs (s) | PANDA's chain median (s) | ratio |",
-                  "|---|---:|---|---:|---:|"]
+        lines += ["", "| problem | `hddl plan` median (s) | CPU median (s) | runs (s) | PANDA's chain median (s) | ratio |",
+                  "|---|---:|---:|---|---:|---:|"]
         for p in plans:
             h = p["hddl"]
             runs = ", ".join(f"{t:.3f}" for t in h["times"]) + (f" — {h['error']}" if h["error"] else "")
             pm = p["panda"]
             pc = _s(pm["median"]) if pm["median"] is not None else pm["status"]
             ratio = f"{p['ratio']:.1f}×" if p["ratio"] is not None else "-"
-            lines.append(f"| {p['problem']} | {_s(h['median'])} | {runs} | {pc} | {ratio} |")
+            lines.append(f"| {p['problem']} | {_s(h['median'])} | {_s(h['cpu_median'])} | {runs} | {pc} | {ratio} |")
         medians = [p["hddl"]["median"] for p in plans if p["hddl"]["median"] is not None]
         overall = statistics.median(medians) if len(medians) == len(plans) else None
         goals.append((f"`hddl plan` median over the {len(plans)} problems ≤ 0.3 s", overall, GOAL_PLAN_MEDIAN))
         slow = [p for p in plans if (p["panda"]["median"] or 0) >= PANDA_RATIO_FROM]
+        cpus = [p["hddl"]["cpu_median"] for p in plans if p["hddl"]["cpu_median"] is not None]
         lines += ["", f"`hddl plan` solved {len(medians)} of {len(plans)}; per-problem medians: "
-                  + (f"median {statistics.median(medians):.3f} s, max {max(medians):.3f} s" if medians else "-")]
+                  + (f"median {statistics.median(medians):.3f} s, max {max(medians):.3f} s" if medians else "-")
+                  + (f"; CPU: median {statistics.median(cpus):.3f} s, max {max(cpus):.3f} s" if cpus else "")]
         if not chain:
             ratio_verdict = f"{NOT_AVAILABLE} (PANDA's grounder and engine are not on PATH)"
         elif not slow:

@@ -32,12 +32,15 @@ def test_one_run_of_every_row_and_one_plan_problem(tmp_path: Path) -> None:
                          "import hddl.ast", "hddl --help", "hddl --help (-S)", "vision2htn --help",
                          "lark_parser()"]
     assert names[9].startswith("hddl check partial-order/Rover/domain.hddl")
+    assert names[10] == names[9] + " (-S)" and names[11] == "parser()"
     for r in doc["rows"]:
         assert r["error"] == "" and len(r["times"]) == 1 and r["median"] > 0
+        assert len(r["cpu"]) == 1 and r["cpu_median"] > 0
     # the in-process timers: the import and the parser's construction, inside their processes
     by = {r["name"]: r for r in doc["rows"]}
     assert 0 < by["import hddl"]["inner_median"] < by["import hddl"]["median"]
     assert 0 < by["lark_parser()"]["inner_median"] < by["lark_parser()"]["median"]
+    assert 0 < by["parser()"]["inner_median"] < by["parser()"]["median"]
     [plan] = doc["plans"]
     assert plan["problem"] == "total-order/Transport/pfile01.hddl"
     assert plan["hddl"]["error"] == "" and plan["hddl"]["returncodes"] == [0]
@@ -48,4 +51,5 @@ def test_one_run_of_every_row_and_one_plan_problem(tmp_path: Path) -> None:
         assert plan["panda"] == {"status": "not available", "times": [], "median": None}
         assert "not available (PANDA's grounder and engine are not on PATH)" in proc.stdout
     assert "| `hddl --help` ≤ 0.1 s |" in proc.stdout
+    assert "| `hddl check` on 10 KB ≤ 0.25 s, without site (-S) |" in proc.stdout
     assert "`hddl plan` median over the 1 problems ≤ 0.3 s" in proc.stdout

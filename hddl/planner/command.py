@@ -24,7 +24,6 @@ Example::
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -189,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
         # the grounder's message starts with file:line:column when it has a location
         print(f"hddl plan: error: {result.message}", file=sys.stderr)
         if args.format == "json":
+            import json
+
             doc = {"status": result.status.value, "message": result.message, "plan": None}
             sys.stdout.write(json.dumps(doc, indent=2, sort_keys=True) + "\n")
         return 2
@@ -198,6 +199,8 @@ def run(args: argparse.Namespace) -> int:
             "while " + result.message.rsplit("while ", 1)[1] if "while " in result.message else "")
     text = write_plan(result.plan) if result.plan is not None else ""
     if args.format == "json":
+        import json
+
         doc = {
             "status": result.status.value,
             "message": result.message,
