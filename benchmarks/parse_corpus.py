@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     from hddl.source import Source
 
     t0 = time.perf_counter()
-    core.lark_parser()
+    core.parser()
     build = time.perf_counter() - t0
 
     corpus = args.corpus or _default_corpus()
@@ -135,7 +135,7 @@ import resource, sys, time
 t0 = time.process_time()
 import hddl
 from hddl.parsing import core
-core.lark_parser()
+core.parser()
 t1 = time.process_time()
 parsed = hddl.load(sys.argv[1])
 t2 = time.process_time()
@@ -169,11 +169,12 @@ def _big(sizes: list[float]) -> None:
 
 
 def _startup(runs: int) -> None:
-    """Median time to build (or read from the cache) the parser in a fresh process."""
+    """Median time to make the process-wide parser (its tables read from the cache, or built)
+    in a fresh process."""
     import subprocess
 
-    code = ("import time; from hddl.parsing import core; t = time.perf_counter(); core.lark_parser(); "
-            "print(time.perf_counter() - t, core.PARSER_ORIGIN)")
+    code = ("import time; from hddl.parsing import core; t = time.perf_counter(); p = core.parser(); "
+            "print(time.perf_counter() - t, p.origin)")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=120)  # fills it
     got = []
     for _ in range(runs):

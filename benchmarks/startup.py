@@ -17,8 +17,8 @@ shell, a time limit on each), after one warm-up run that is not counted.  Rows:
 - ``hddl --help``, ``vision2htn --help`` (the console scripts beside this Python),
   ``hddl check`` on a 10 KB domain (IPC 2020 ``partial-order/Rover/domain.hddl``, 9.9 KB);
 - ``lark_parser()`` — the process-wide Lark parser in a fresh process
-  (:func:`hddl.parsing.core.lark_parser`: read from Lark's cache, imports excluded), reported on
-  its own; ``parser()`` — the process-wide parser as every command gets it
+  (:func:`hddl.parsing.core.lark_parser`: read from Lark's cache; the import of Lark, which only
+  this needs now, included), reported on its own; ``parser()`` — the process-wide parser as every command gets it
   (:func:`hddl.parsing.core.parser`: the plain tables read from the cache, no Lark);
 - ``hddl plan D P --timeout T`` on each problem of :mod:`plan_ipc`'s sample (3 problems of each
   of 9 domains) and, where ``pandaPIparser``, ``pandaPIgrounder`` and ``pandaPIengine`` are all

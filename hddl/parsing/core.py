@@ -172,7 +172,13 @@ def _load_parser() -> Parser:
 
 
 def parser() -> Parser:
-    """The process-wide parser (made on first use)."""
+    """The process-wide parser (made on first use: its tables read from the per-user cache, or
+    taken from Lark's parser and stored there).
+
+    >>> p = parser()
+    >>> p.origin in ("cache", "built", "built-unstored", "built-nocache"), p is parser()
+    (True, True)
+    """
     global _PARSER
     if _PARSER is None:
         with _LOCK:
@@ -737,3 +743,25 @@ def parse_source(
             gc.unfreeze()
     report = Report(diagnostics, {source.path or "<string>": source})
     return Parsed(node, report, source)
+
+
+#: names that lived here before the module was split, still importable from it (their modules
+#: import Lark, so they are loaded on first use)
+_MOVED = {
+    "TUNED_LARK": ("lark_build", "TUNED_LARK"),
+    "TokenLexer": ("lark_build", "TokenLexer"),
+    "_tune": ("lark_build", "tune"),
+    "lark_version": ("lark_build", "lark_version"),
+    "tuning_problems": ("lark_build", "tuning_problems"),
+    "example_label": ("syntax_errors", "example_label"),
+}
+
+
+def __getattr__(name: str) -> Any:
+    moved = _MOVED.get(name)
+    if moved is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f"{__package__}.{moved[0]}"), moved[1])
+
