@@ -92,12 +92,29 @@ def run_command(
         parser.print_help(sys.stderr)
         return 2
     module = importlib.import_module(args._module)
+    _no_collection_at_exit()
     try:
         return int(module.run(args))
     except KeyboardInterrupt:  # pragma: no cover
         return 130
     except BrokenPipeError:  # pragma: no cover - e.g. `hddl parse big.hddl | head`
         return 0
+
+
+_EXIT_HOOK: list[bool] = []
+
+
+def _no_collection_at_exit() -> None:
+    """At exit, ``gc.freeze()`` before the interpreter's final garbage collection: that pass
+    would walk every object of the process (the modules, classes and data of the run) only to
+    free memory the process gives back anyway -- 10-50 ms of a short command.  Registered once;
+    a process that calls commands in-process (tests) is frozen only at its own exit."""
+    if not _EXIT_HOOK:
+        import atexit
+        import gc
+
+        atexit.register(gc.freeze)
+        _EXIT_HOOK.append(True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

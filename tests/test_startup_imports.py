@@ -132,6 +132,22 @@ def test_hddl_check_with_a_warm_parser_cache_imports_no_lark(tmp_path: Path) -> 
     assert "lark" in bad
 
 
+def test_a_command_freezes_the_heap_at_exit(tmp_path: Path) -> None:
+    """The interpreter's last garbage collection would walk every object of the process: a
+    command freezes them at exit (atexit runs last-in first-out, so a handler registered before
+    the command sees the heap after the freeze)."""
+    (tmp_path / "d.hddl").write_text(DOMAIN, encoding="utf-8")
+    code = ("import atexit, gc, sys\n"
+            "atexit.register(lambda: sys.stdout.write(f'frozen={gc.get_freeze_count()}'))\n"
+            "from hddl.cli import main\n"
+            "status = main(['check', 'd.hddl'])\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    frozen = int(proc.stdout.rsplit("frozen=", 1)[1])
+    assert frozen > 1000
+
+
 def test_hddl_plan_imports_neither_networkx_nor_pydantic(tmp_path: Path) -> None:
     (tmp_path / "d.hddl").write_text(DOMAIN, encoding="utf-8")
     (tmp_path / "p.hddl").write_text(PROBLEM, encoding="utf-8")
