@@ -13,7 +13,7 @@ standard library do only the part that compiles nothing, and generates ``__init_
 first time one of them is needed (usually the first node created).  That compilation (about
 10 ms for the AST's classes) is itself kept in the per-user cache (:mod:`hddl.usercache`): the
 code object, ``marshal``-ed under the generated source text and the Python version, is read
-back instead of compiled (written, as Python writes bytecode, unless ``sys.dont_write_bytecode``).
+back instead of compiled (``HDDL_NO_PARSER_CACHE=1`` turns it off with the parser's caches).
 
 Modules use it under the standard name, so the type checker still sees the standard decorator::
 
@@ -251,7 +251,7 @@ def _compiled(source: str, filename: str, classes: int) -> Any:
         except Exception:  # missing, corrupt, another Python's: compiled below (and replaced)
             pass
     code = compile(source, filename, "exec")
-    if path is not None and not sys.dont_write_bytecode:
+    if path is not None:
         import contextlib
 
         from .usercache import atomic_write_bytes

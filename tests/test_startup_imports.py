@@ -307,7 +307,6 @@ def test_generated_code_is_cached_and_a_bad_file_compiled_again(tmp_path: Path,
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     monkeypatch.delenv("HDDL_NO_PARSER_CACHE", raising=False)
-    monkeypatch.setattr(sys, "dont_write_bytecode", False)
     source = "\n".join(f"def _init_{i}(self):\n    return {i}" for i in range(frozen._CACHE_FROM))
     code = frozen._compiled(source, "<test>", frozen._CACHE_FROM)
     [path] = (tmp_path / "xdg" / "hddl").glob("frozen-*.marshal")
@@ -322,11 +321,11 @@ def test_generated_code_is_cached_and_a_bad_file_compiled_again(tmp_path: Path,
         assert frozen._compiled(source, "<test>", frozen._CACHE_FROM) == code  # the file replaced
     other = source.replace("return 1", "return 11")
     assert frozen._compiled(other, "<test>", frozen._CACHE_FROM) != code
-    monkeypatch.setattr(sys, "dont_write_bytecode", True)
+    monkeypatch.setenv("HDDL_NO_PARSER_CACHE", "1")
     for p in (tmp_path / "xdg" / "hddl").glob("frozen-*.marshal"):
         p.unlink()
     assert frozen._compiled(source, "<test>", frozen._CACHE_FROM) == code
-    assert list((tmp_path / "xdg" / "hddl").glob("frozen-*.marshal")) == []  # as Python's bytecode
+    assert list((tmp_path / "xdg" / "hddl").glob("frozen-*.marshal")) == []  # the cache is off
 
 
 # --------------------------------------------------------------------------------------------
