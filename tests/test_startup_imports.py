@@ -9,11 +9,13 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import os
 import pickle
 import random
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import networkx as nx
 import pytest
@@ -34,12 +36,12 @@ PROBLEM = """(define (problem p) (:domain d) (:objects a - thing)
 HEAVY = ("networkx", "pydantic", "lark", "numpy", "scipy", "cv2", "httpx")
 
 
-def fresh(code: str, tmp: Path) -> tuple[set[str], str]:
-    """Run `code` in a fresh interpreter (cwd `tmp`): the modules it imported and its stdout.
-    `code` leaves its output in the variable ``out``."""
+def fresh(code: str, tmp: Path, env: dict[str, str] | None = None) -> tuple[set[str], str]:
+    """Run `code` in a fresh interpreter (cwd `tmp`, environment `env`): the modules it
+    imported and its stdout.  `code` leaves its output in the variable ``out``."""
     wrapper = f"{code}\nimport json, sys\nprint(json.dumps({{'modules': sorted(sys.modules), 'out': str(out)}}))\n"
     proc = subprocess.run([sys.executable, "-c", wrapper], cwd=tmp, capture_output=True, text=True,
-                          timeout=120, check=False)
+                          timeout=120, check=False, env=env)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout.strip().splitlines()[-1])
     return set(doc["modules"]), doc["out"]
@@ -109,6 +111,41 @@ def test_hddl_check_imports_neither_networkx_nor_pydantic_nor_the_planner(tmp_pa
     assert out.split("|", 1)[0] in ("0", "1"), out
     assert "d.hddl" in out or out.startswith("0|")
     assert loaded(modules, "networkx", "pydantic", "hddl.planner", "hddl.view", "hddl.lsp") == []
+
+
+def test_hddl_check_with_a_warm_parser_cache_imports_no_lark(tmp_path: Path) -> None:
+    """The parser's plain tables come from the per-user cache (hddl/parsing/tables.py): a valid
+    domain is checked without importing Lark; the first run (cold cache) builds them with Lark.
+    A syntax error loads Lark for its diagnostic."""
+    (tmp_path / "d.hddl").write_text(DOMAIN, encoding="utf-8")
+    (tmp_path / "bad.hddl").write_text(DOMAIN.replace("(:task finish", "(:task finish ?x"), encoding="utf-8")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    env.pop("HDDL_NO_PARSER_CACHE", None)
+    code = cli("hddl.cli", ["check", "d.hddl"])
+    cold, cold_out = fresh(code, tmp_path, env)
+    warm, warm_out = fresh(code, tmp_path, env)
+    assert "lark" in cold and list((tmp_path / "xdg" / "hddl").glob("tables-*.marshal"))
+    assert warm_out == cold_out and warm_out.split("|", 1)[0] in ("0", "1"), warm_out
+    assert loaded(warm, *HEAVY, "hddl.parsing.lark_build", "hddl.parsing.syntax_errors", "regex") == []
+    bad, bad_out = fresh(cli("hddl.cli", ["check", "bad.hddl"]), tmp_path, env)
+    assert bad_out.startswith("1|") and "H001" in bad_out, bad_out
+    assert "lark" in bad
+
+
+def test_a_command_freezes_the_heap_at_exit(tmp_path: Path) -> None:
+    """The interpreter's last garbage collection would walk every object of the process: a
+    command freezes them at exit (atexit runs last-in first-out, so a handler registered before
+    the command sees the heap after the freeze)."""
+    (tmp_path / "d.hddl").write_text(DOMAIN, encoding="utf-8")
+    code = ("import atexit, gc, sys\n"
+            "atexit.register(lambda: sys.stdout.write(f'frozen={gc.get_freeze_count()}'))\n"
+            "from hddl.cli import main\n"
+            "status = main(['check', 'd.hddl'])\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    frozen = int(proc.stdout.rsplit("frozen=", 1)[1])
+    assert frozen > 1000
 
 
 def test_hddl_plan_imports_neither_networkx_nor_pydantic(tmp_path: Path) -> None:
@@ -210,7 +247,7 @@ def test_frozen_dataclass_supports_defaults_factories_keywords_and_post_init() -
 
 
 def test_frozen_dataclass_refuses_what_it_does_not_make() -> None:
-    with pytest.raises(TypeError, match="frozen, slotted"):
+    with pytest.raises(TypeError, match="slotted dataclasses only"):
         frozen_dataclass(frozen=True)
     with pytest.raises(TypeError, match="Cannot overwrite attribute __setattr__"):
 
@@ -220,6 +257,75 @@ def test_frozen_dataclass_refuses_what_it_does_not_make() -> None:
 
             def __setattr__(self, name: str, value: object) -> None:
                 pass
+
+
+@pytest.mark.parametrize("make", [dataclasses.dataclass, frozen_dataclass], ids=["stdlib", "hddl.frozen"])
+def test_slotted_mutable_dataclass_is_as_the_standard_library_makes_it(make: Any) -> None:
+    """``hddl.frozen.dataclass(slots=True)`` (not frozen): each behaviour checked on the standard
+    library's class and on ours alike."""
+
+    @make(slots=True)
+    class Cell:
+        value: int
+        items: list[Any] = dataclasses.field(default_factory=list)
+        note: str = dataclasses.field(default="", compare=False)
+
+        def __post_init__(self) -> None:
+            self.value += 0
+
+    new: Any = Cell  # the checker does not see `make` as a dataclass decorator
+    c = new(1)
+    c.items.append(c)  # a cycle: the repr says '...'
+    c.value = 5  # not frozen
+    assert repr(c).endswith("Cell(value=5, items=[...], note='')")
+    assert c == new(5, [c]) and c != new(5) and new(1, note="a") == new(1)
+    assert Cell.__hash__ is None  # eq without frozen: unhashable
+    with pytest.raises(TypeError):
+        hash(c)
+    with pytest.raises(AttributeError):
+        c.extra = 1  # type: ignore[attr-defined]
+    assert Cell.__slots__ == ("value", "items", "note") and Cell.__match_args__ == ("value", "items", "note")
+    assert not Cell.__dataclass_params__.frozen and Cell.__dataclass_params__.eq  # type: ignore[attr-defined]
+    d = new(2, [3])
+    assert copy.deepcopy(d) == d and dataclasses.replace(d, value=3) == new(3, [3])
+    assert dataclasses.asdict(d) == {"value": 2, "items": [3], "note": ""}
+    assert Cell.__doc__ == "Cell(value: 'int', items: 'list[Any]' = <factory>, note: 'str' = '')"
+
+    @make(slots=True)
+    class Keyed:
+        k: int
+
+        def __hash__(self) -> int:
+            return self.k
+
+    assert hash(Keyed(7)) == 7  # type: ignore[call-arg]  # its own hash is kept
+
+
+def test_generated_code_is_cached_and_a_bad_file_compiled_again(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    from hddl import frozen
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    monkeypatch.delenv("HDDL_NO_PARSER_CACHE", raising=False)
+    source = "\n".join(f"def _init_{i}(self):\n    return {i}" for i in range(frozen._CACHE_FROM))
+    code = frozen._compiled(source, "<test>", frozen._CACHE_FROM)
+    [path] = (tmp_path / "xdg" / "hddl").glob("frozen-*.marshal")
+    again = frozen._compiled(source, "<test>", frozen._CACHE_FROM)
+    assert again == code and again is not code  # read back, not compiled
+    ns: dict[str, Any] = {}
+    exec(again, ns)
+    assert ns["_init_1"](None) == 1
+    for bad in (b"", b"\x00garbage", path.read_bytes()[:40]):
+        path.write_bytes(bad)
+        assert frozen._compiled(source, "<test>", frozen._CACHE_FROM) == code
+        assert frozen._compiled(source, "<test>", frozen._CACHE_FROM) == code  # the file replaced
+    other = source.replace("return 1", "return 11")
+    assert frozen._compiled(other, "<test>", frozen._CACHE_FROM) != code
+    monkeypatch.setenv("HDDL_NO_PARSER_CACHE", "1")
+    for p in (tmp_path / "xdg" / "hddl").glob("frozen-*.marshal"):
+        p.unlink()
+    assert frozen._compiled(source, "<test>", frozen._CACHE_FROM) == code
+    assert list((tmp_path / "xdg" / "hddl").glob("frozen-*.marshal")) == []  # the cache is off
 
 
 # --------------------------------------------------------------------------------------------

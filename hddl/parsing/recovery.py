@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Any
 
 from .. import ast as A
 from .. import codes
-from .driver import NoParse, driver_for
+from .driver import NoParse
 from .lexer import Block, Tokens
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -306,7 +306,7 @@ def _repairs(r: _Reader, a: _Attempt, at: int, expected: set[str], *, first: boo
         # a keyword left out (a method's `:task`, a task's `:parameters`, the `either` of a
         # type in parentheses): inserted where the parser accepts keywords, each tried (the
         # search keeps one only if it alone fits)
-        words = r.lark.parser.lexer.colon_keywords
+        words = r.lexer.colon_keywords
         for name in sorted(expected):
             word = words.get(name) or ("either" if name == "EITHER" else None)
             if word is not None:
@@ -418,7 +418,7 @@ def _parse(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> tuple[Any, int
     mark = len(r.diagnostics)
     r.builder.context = r.form_context(i)
     try:
-        driver = driver_for(r.lark)
+        driver = r.driver
         return driver.parse(Block(sub, 0, len(sub.values), a.close, close_at), rule), -1, set()
     except NoParse as e:
         del r.diagnostics[mark:]

@@ -12,9 +12,9 @@ name wins; duplicates are reported by :mod:`hddl.validation.names`.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import field
+from typing import TYPE_CHECKING
 
 from ..ast import (
     Action,
@@ -32,6 +32,11 @@ from ..ast import (
 )
 from ..source import Span
 
+if TYPE_CHECKING:
+    from dataclasses import dataclass
+else:  # the same classes, their methods compiled once for all (see hddl.frozen)
+    from ..frozen import dataclass
+
 __all__ = ["OBJECT", "Symbols", "suggest"]
 
 OBJECT = "object"
@@ -47,6 +52,8 @@ def suggest(name: str, candidates: Iterable[str]) -> str | None:
     by_key: dict[str, str] = {}
     for c in cands:
         by_key.setdefault(key(c), c)
+    import difflib  # only where a name is unknown
+
     close = difflib.get_close_matches(key(name), list(by_key), n=3, cutoff=0.6)
     if not close:
         return None
