@@ -468,3 +468,36 @@ def test_same_named_subtasks_still_rejected_when_no_matching_fits() -> None:
     d, p = hddl.parse_domain(KITCHEN), hddl.parse_problem(KITCHEN_PROBLEM.replace("tomato n0 onion n1)", "tomato n1 onion n0)"))
     report = hddl.verify(d, p, SERVE_PLAN)
     assert report.codes() == ["H921"], report.to_text()
+
+
+# ------------------------------------------------------------------ issue 12: wide methods
+
+def _wide(n: int, ordered: bool) -> tuple[hddl.Domain, hddl.Problem, str]:
+    subs = " ".join(f"(t{i} (a o{i % 3}))" for i in range(n))
+    if ordered:
+        net = f":ordered-subtasks (and {subs})"
+    else:  # a chain written as pairs, most of them redundant
+        pairs = " ".join(f"(< t{i} t{i + 1})" for i in range(n - 1)) + " (< t0 t2)"
+        net = f":subtasks (and {subs}) :ordering (and {pairs})"
+    d = hddl.parse_domain(f"""(define (domain w) (:requirements :hierarchy)
+      (:predicates (p ?x)) (:task t :parameters ())
+      (:method m :parameters () :task (t) :precondition (and) {net})
+      (:action a :parameters (?x) :effect (p ?x)))""")
+    p = hddl.parse_problem("(define (problem q) (:domain w) (:objects o0 o1 o2) (:htn :ordered-subtasks (t)) (:init))")
+    steps = "".join(f"{i + 1} a o{i % 3}\n" for i in range(n))
+    children = " ".join(str(i + 1) for i in range(n))
+    return d, p, f"==>\n{steps}root 0\n0 t -> m {children}\n<==\n"
+
+
+@pytest.mark.parametrize("ordered", [True, False], ids=["ordered", "partial-order"])
+def test_a_method_with_thousands_of_subtasks(ordered: bool) -> None:
+    """2,500 subtasks: more than Python's recursion limit, and a transitive ordering of 3
+    million pairs; matched and checked without recursion, in time linear in the method's size
+    (a recursive matcher raised RecursionError from 1,000 subtasks)."""
+    d, p, plan = _wide(2_500, ordered)
+    report = hddl.verify(d, p, plan)
+    assert report.ok, report.to_text()[:2_000]
+    # the first two steps swapped (same arguments would still fit: o0 and o1 differ)
+    swapped = plan.replace("1 a o0\n2 a o1\n", "1 a o1\n2 a o0\n", 1)
+    bad = hddl.verify(d, p, swapped)
+    assert bad.codes() == ["H920"], bad.to_text()[:2_000]

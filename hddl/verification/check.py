@@ -23,6 +23,7 @@ down, which finds an assignment whenever one exists.
 from __future__ import annotations
 
 import contextlib
+import heapq
 import os
 from collections.abc import Generator, Iterator
 from dataclasses import dataclass, field
@@ -166,10 +167,22 @@ def _formula_vars(f: Formula | None, out: set[str]) -> set[str]:
     return out
 
 
-def _closure(network: TaskNetwork) -> tuple[set[tuple[int, int]], bool]:
-    """The transitive ordering relation between subtask indices, and whether it has a cycle."""
+@dataclass(frozen=True, slots=True)
+class _Order:
+    """A network's ordering as a graph over subtask indices: direct edges and a topological
+    order (ties: subtask order).  Linear in the network's size: the transitive closure of a
+    method with thousands of ordered subtasks has millions of pairs (issue 12)."""
+
+    pred: tuple[tuple[int, ...], ...]
+    succ: tuple[tuple[int, ...], ...]
+    #: every subtask index once; a cycle is broken at its smallest index
+    topo: tuple[int, ...]
+    cyclic: bool
+
+
+def _order(network: TaskNetwork) -> _Order:
     n = len(network.subtasks)
-    succ: dict[int, set[int]] = {i: set() for i in range(n)}
+    succ: list[set[int]] = [set() for _ in range(n)]
     if network.ordered:
         for i in range(n - 1):
             succ[i].add(i + 1)
@@ -179,20 +192,47 @@ def _closure(network: TaskNetwork) -> tuple[set[tuple[int, int]], bool]:
             a, b = index.get(key(o.before)), index.get(key(o.after))
             if a is not None and b is not None:
                 succ[a].add(b)
-    pairs: set[tuple[int, int]] = set()
+    pred: list[set[int]] = [set() for _ in range(n)]
+    for a in range(n):
+        for b in succ[a]:
+            pred[b].add(a)
+    indegree = [len(pred[i]) for i in range(n)]
+    ready = [i for i in range(n) if not indegree[i]]
+    heapq.heapify(ready)
+    done = [False] * n
+    topo: list[int] = []
     cyclic = False
-    for i in range(n):
-        seen: set[int] = set()
-        todo = list(succ[i])
-        while todo:
-            j = todo.pop()
-            if j in seen:
-                continue
+    unplaced = 0  # the smallest index that may still be unplaced
+    while len(topo) < n:
+        if ready:
+            i = heapq.heappop(ready)
+        else:  # a cycle: take its smallest remaining index
+            cyclic = True
+            while done[unplaced]:
+                unplaced += 1
+            i = unplaced
+        if done[i]:
+            continue
+        done[i] = True
+        topo.append(i)
+        for j in succ[i]:
+            indegree[j] -= 1
+            if indegree[j] == 0 and not done[j]:
+                heapq.heappush(ready, j)
+    return _Order(
+        tuple(tuple(sorted(x)) for x in pred), tuple(tuple(sorted(x)) for x in succ), tuple(topo), cyclic
+    )
+
+
+def _descendants(order: _Order, a: int) -> set[int]:
+    seen: set[int] = set()
+    todo = list(order.succ[a])
+    while todo:
+        j = todo.pop()
+        if j not in seen:
             seen.add(j)
-            todo.extend(succ[j])
-        cyclic |= i in seen
-        pairs.update((i, j) for j in seen if j != i)
-    return pairs, cyclic
+            todo.extend(order.succ[j])
+    return seen
 
 
 class _Checker:
@@ -214,7 +254,7 @@ class _Checker:
         self.steps = len(plan.steps)
         self._first: dict[int, int | None] = {}
         self._last: dict[int, int | None] = {}
-        self._closures: dict[int, tuple[set[tuple[int, int]], bool]] = {}
+        self._orders: dict[int, _Order] = {}
         # name lookups by case-folded name (first declaration wins, as in Domain.action)
         self._actions = {key(a.name): a for a in reversed(domain.actions)}
         self._tasks = {key(t.name): t for t in reversed(domain.tasks)}
@@ -250,11 +290,11 @@ class _Checker:
                     return Span(src.path, i, col, i, len(text) + 1)
         return span
 
-    def _closure_of(self, network: TaskNetwork) -> tuple[set[tuple[int, int]], bool]:
-        got = self._closures.get(id(network))
+    def _order_of(self, network: TaskNetwork) -> _Order:
+        got = self._orders.get(id(network))
         if got is None:
-            got = _closure(network)
-            self._closures[id(network)] = got
+            got = _order(network)
+            self._orders[id(network)] = got
         return got
 
     def _where(self, index: int) -> str:
@@ -683,34 +723,89 @@ class _Checker:
         return node.primitive == (key(sub.task) in self._actions)
 
     def _matchings(self, app: _Applied) -> Iterator[tuple[dict[int, int], dict[str, str]]]:
+        """Every one-to-one matching of the method's subtasks to the line's children (by task,
+        arity and arguments), the natural (positional) order first.  A backtracking search
+        with an explicit stack: a method may have thousands of subtasks, more than Python's
+        recursion limit (issue 12)."""
         subs = app.network.subtasks
         children = app.children
+        if not subs:
+            yield {}, dict(app.binding)
+            return
+        groups: dict[tuple[str, int, bool], list[int]] = {}
+        for j, c in enumerate(children):
+            node = self.nodes[c]
+            groups.setdefault((key(node.name), len(node.args), node.primitive), []).append(j)
 
-        def rec(i: int, used: frozenset[int], binding: dict[str, str], assign: dict[int, int]) -> Iterator[tuple[dict[int, int], dict[str, str]]]:
-            if i == len(subs):
-                yield dict(assign), dict(binding)
-                return
+        def options(i: int) -> Iterator[int]:
             sub = subs[i]
+            group = groups.get((key(sub.task), len(sub.args), key(sub.task) in self._actions), [])
             # the child in the same position first, so the natural order is tried first
-            order = sorted(range(len(children)), key=lambda j: (j != i, j))
-            for j in order:
+            if i < len(children) and self._candidates(sub, children[i]):
+                yield i
+            for j in group:
+                if j != i:
+                    yield j
+
+        used: set[int] = set()
+        assign: dict[int, int] = {}
+        stack: list[tuple[Iterator[int], dict[str, str]]] = [(options(0), dict(app.binding))]
+        while stack:
+            i = len(stack) - 1
+            it, binding = stack[-1]
+            if i in assign:  # back here: undo this level's last choice
+                used.discard(assign.pop(i))
+            chosen: tuple[int, dict[str, str]] | None = None
+            for j in it:
                 c = children[j]
-                if c in used or not self._candidates(sub, c):
+                if c in used:
                     continue
                 b = dict(binding)
-                if all(_unify(t, key(a), b) for t, a in zip(sub.args, self.nodes[c].args, strict=True)):
-                    assign[i] = c
-                    yield from rec(i + 1, used | {c}, b, assign)
-                    del assign[i]
+                if all(_unify(t, key(a), b) for t, a in zip(subs[i].args, self.nodes[c].args, strict=True)):
+                    chosen = (c, b)
+                    break
+            if chosen is None:
+                stack.pop()
+                continue
+            c, b = chosen
+            assign[i] = c
+            used.add(c)
+            if i + 1 == len(subs):
+                yield dict(assign), dict(b)
+            else:
+                stack.append((options(i + 1), b))
 
-        yield from rec(0, frozenset(), dict(app.binding), {})
+    def _orderings_hold(self, app: _Applied, assign: dict[int, int]) -> bool:
+        """Whether every ordered pair of subtasks has its children's primitive steps in that
+        order: the latest step of all transitive predecessors is compared with each subtask's
+        first step, in one pass over the topological order."""
+        order = self._order_of(app.network)
+        if order.cyclic:
+            return self._ordering_violation(app, assign) is None
+        latest: list[int] = [-1] * len(order.topo)  # latest step of the transitive predecessors
+        for i in order.topo:
+            m = -1
+            for p in order.pred[i]:
+                lp = self._last_pos(assign[p])
+                m = max(m, latest[p], -1 if lp is None else lp)
+            latest[i] = m
+            fb = self._first_pos(assign[i])
+            if fb is not None and m >= fb:
+                return False
+        return True
 
     def _ordering_violation(self, app: _Applied, assign: dict[int, int]) -> tuple[int, int] | None:
-        pairs, _ = self._closure_of(app.network)
-        for a, b in sorted(pairs):
-            la, fb = self._last_pos(assign[a]), self._first_pos(assign[b])
-            if la is not None and fb is not None and la >= fb:
-                return a, b
+        """The first ordered pair (a, b) of subtask indices whose children's steps are not in
+        that order."""
+        order = self._order_of(app.network)
+        for a in range(len(order.topo)):
+            la = self._last_pos(assign[a])
+            if la is None:
+                continue
+            for b in sorted(_descendants(order, a)):
+                fb = self._first_pos(assign[b])
+                if b != a and fb is not None and la >= fb:
+                    return a, b
         return None
 
     def _match(
@@ -732,7 +827,7 @@ class _Checker:
         for n, (assign, binding) in enumerate(self._matchings(app)):
             if first_found is None:
                 first_found = (assign, binding)
-            if self._ordering_violation(app, assign) is None:
+            if self._orderings_hold(app, assign):
                 # Children are matched to subtasks by task, arguments and ordering, as PANDA's
                 # verifier does, never by position: two same-named subtasks listed in the other
                 # order bind the method's variables differently, and only the matching under
@@ -877,29 +972,6 @@ class _Checker:
             frames.append(self._visit(*call))
         del result
 
-    def _ordered_children(self, app: _Applied) -> list[tuple[int, set[int], set[int]]]:
-        """Children ids with the sets of sibling ids ordered before and after each, in an order
-        consistent with the network's orderings."""
-        if not app.assignment:
-            return [(c, set(), set()) for c in app.children]
-        pairs, _ = self._closure_of(app.network)
-        idx = sorted(app.assignment)
-        before = {i: {app.assignment[a] for a, b in pairs if b == i} for i in idx}
-        after = {i: {app.assignment[b] for a, b in pairs if a == i} for i in idx}
-        # a topological order of the subtasks (ties: subtask order); cycles fall back to order
-        remaining = list(idx)
-        order: list[int] = []
-        done: set[int] = set()
-        while remaining:
-            pick = next(
-                (i for i in remaining if all(a in done for a, b in pairs if b == i)),
-                remaining[0],
-            )
-            remaining.remove(pick)
-            done.add(pick)
-            order.append(pick)
-        return [(app.assignment[i], before[i], after[i]) for i in order]
-
     def _visit(
         self,
         app: _Applied,
@@ -919,32 +991,54 @@ class _Checker:
             chosen = self._method_point(app, max(lb, lo), upper)
         latest = chosen
         finished: dict[int, int] = {}
-        for child, before, after in self._ordered_children(app):
+        if not app.assignment:
+            for child in app.children:
+                if child in stack:
+                    continue
+                got = yield from self._visit_child(child, applied, chosen, lo, hi, stack)
+                finished[child] = got
+                latest = max(latest, got)
+            return latest
+        # Each child's bounds come from its transitive predecessors (their latest step, the
+        # latest precondition point in their subtrees) and successors (their first step),
+        # propagated along the order graph: linear in the method's size.
+        assign = app.assignment
+        order = self._order_of(app.network)
+        first_after: dict[int, int] = {}  # earliest first step of the transitive successors
+        for i in reversed(order.topo):
+            m = hi
+            for s in order.succ[i]:
+                fs = self._first_pos(assign[s])
+                m = min(m, first_after.get(s, hi), hi if fs is None else fs)
+            first_after[i] = m
+        last_before: dict[int, int] = {}  # latest last step + 1 of the transitive predecessors
+        done_before: dict[int, int] = {}  # latest precondition point of their subtrees
+        for i in order.topo:
+            c_lo, c_lb = lo, chosen
+            for p in order.pred[i]:
+                lp = self._last_pos(assign[p])
+                c_lo = max(c_lo, last_before.get(p, lo), lo if lp is None else lp + 1)
+                c_lb = max(c_lb, done_before.get(p, chosen), finished.get(assign[p], 0))
+            last_before[i], done_before[i] = c_lo, c_lb
+            child = assign[i]
             if child in stack:
                 continue
-            c_lo = lo
-            c_lb = chosen
-            for b in before:
-                la = self._last_pos(b)
-                if la is not None:
-                    c_lo = max(c_lo, la + 1)
-                c_lb = max(c_lb, finished.get(b, 0))
-            c_hi = hi
-            for a in after:
-                fa = self._first_pos(a)
-                if fa is not None:
-                    c_hi = min(c_hi, fa)
-            cn = self.nodes[child]
-            sub = applied.get(child)
-            if cn.primitive:
-                got = cn.pos + 1
-            elif sub is None:
-                got = c_lb
-            else:
-                got = yield (sub, applied, c_lb, c_lo, c_hi, stack | {child})
+            got = yield from self._visit_child(child, applied, c_lb, c_lo, first_after[i], stack)
             finished[child] = got
             latest = max(latest, got)
         return latest
+
+    def _visit_child(
+        self, child: int, applied: dict[int, _Applied], c_lb: int, c_lo: int, c_hi: int, stack: frozenset[int]
+    ) -> Generator[_Call, int, int]:
+        cn = self.nodes[child]
+        sub = applied.get(child)
+        if cn.primitive:
+            return cn.pos + 1
+        if sub is None:
+            return c_lb
+        got = yield (sub, applied, c_lb, c_lo, c_hi, stack | {child})
+        return got
 
     def _method_point(self, app: _Applied, lo: int, hi: int) -> int:
         """The earliest state index in [lo, hi] where the method's precondition holds."""
