@@ -98,6 +98,8 @@ def test_deeper_is_one_located_error(levels: int, tmp_path: Path, capsys: pytest
     report = hddl.validate(text)
     assert not report.ok and "H049" in {x.code for x in report.errors}
     assert hddl.plan(text, PROBLEM).status is hddl.PlanStatus.ERROR
+    verdict = hddl.verify(text, PROBLEM, "==>\n1 a o\nroot 0\n0 t o -> m 1\n<==\n")
+    assert not verdict.ok and "H049" in verdict.codes()
     pddl = f"(define (problem g) (:domain d) (:objects o) (:init (p o)) (:goal {nest(levels, 'and', '(q)')}))"
     with pytest.raises((hddl.ParseError, hddl.GoalProblemError)):
         hddl.goal_problem(hddl.parse_domain(domain_text("(p ?x)")), pddl)
@@ -106,11 +108,14 @@ def test_deeper_is_one_located_error(levels: int, tmp_path: Path, capsys: pytest
     f.write_text(text)
     pf = tmp_path / "p.hddl"
     pf.write_text(PROBLEM)
+    plan = tmp_path / "plan.txt"
+    plan.write_text("==>\n1 a o\nroot 0\n0 t o -> m 1\n<==\n")
     for argv, status in (
         (["check", str(f)], 1),
         (["fmt", str(f)], 2),
         (["parse", "--json", str(f)], 2),
         (["plan", str(f), str(pf)], 2),
+        (["check", str(f), str(pf), "--plan", str(plan)], 1),
     ):
         assert main(argv) == status, argv
         out, err = capsys.readouterr()
@@ -118,7 +123,10 @@ def test_deeper_is_one_located_error(levels: int, tmp_path: Path, capsys: pytest
         assert "Traceback" not in out + err
 
 
-def test_a_deep_model_reply_goes_back_to_the_model(tmp_path: Path) -> None:
+@pytest.mark.parametrize("levels", [600, 5_000, 100_000])
+def test_a_deep_model_reply_goes_back_to_the_model(levels: int, tmp_path: Path) -> None:
+    """``vision2htn learn`` on a reply nested deep: one located error back to the model, whose
+    next reply is learned (600 crashed it in ``hddl.dumps``)."""
     from fake_llm_server import FakeLLMServer, text
 
     from vision2htn.learning import LearnStatus, learn
@@ -127,7 +135,7 @@ def test_a_deep_model_reply_goes_back_to_the_model(tmp_path: Path) -> None:
     bw = Path(__file__).resolve().parent.parent / "examples" / "blocksworld"
     good = (bw / "domain.hddl").read_text()
     i = good.index(":precondition (") + len(":precondition ")
-    deep = good[:i] + "(and " * 600 + good[i:].replace(")", ")" + ")" * 600, 1)
+    deep = good[:i] + "(and " * levels + good[i:].replace(")", ")" + ")" * levels, 1)
     with FakeLLMServer() as srv:
         srv.push(text(deep), text(good))
         env = {"OPENAI_API_KEY": "sk-test"}
