@@ -5,7 +5,6 @@ within node budgets (issue 18)."""
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 from types import ModuleType
 
@@ -27,7 +26,7 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 def model_of(d: hddl.Domain, p: hddl.Problem):  # type: ignore[no-untyped-def]
-    return ground(d, p, deadline=time.monotonic() + 30)
+    return ground(d, p)  # no deadline: the verdicts must not depend on the machine
 
 
 def test_goal_renamings_decide_what_all_renamings_cannot() -> None:
@@ -40,10 +39,10 @@ def test_goal_renamings_decide_what_all_renamings_cannot() -> None:
     model = model_of(d, p)
     h = min_actions(model)
     full = Symmetry(model)
-    assert _run(tabled_search(model, Limits(time.monotonic() + 30), h, full)).outcome == Outcome.BOUNDED
+    assert _run(tabled_search(model, Limits(max_nodes=BUDGET), h, full)).outcome == Outcome.BOUNDED
     exact = _symmetry(model, fix_goal=True)
     assert exact is not None and exact.exact and not exact.goal_orbit(model.init)
-    assert _run(_orbit(model, Limits(time.monotonic() + 30), h, full)).outcome == Outcome.UNSOLVABLE
+    assert _run(_orbit(model, Limits(max_nodes=BUDGET), h, full)).outcome == Outcome.UNSOLVABLE
     r = plan(d, p, timeout=None, max_nodes=BUDGET, search="orbit")
     assert r.status is PlanStatus.UNSOLVABLE, r.message
     assert plan(d, p, timeout=None, max_nodes=BUDGET).status is PlanStatus.UNSOLVABLE
@@ -117,7 +116,7 @@ def test_orbit_search_under_goal_renamings_is_complete(towers: list[list[str]], 
     assert reference.status in (PlanStatus.SOLVED, PlanStatus.UNSOLVABLE)
     model = model_of(d, p)
     exact = Symmetry(model, fix_goal=True)
-    r = _run(tabled_search(model, Limits(time.monotonic() + 30), min_actions(model), exact))
+    r = _run(tabled_search(model, Limits(max_nodes=BUDGET), min_actions(model), exact))
     assert r.outcome == (Outcome.SOLVED if reference.status is PlanStatus.SOLVED else Outcome.UNSOLVABLE)
     orbit = plan(d, p, timeout=None, max_nodes=BUDGET, search="orbit")
     if orbit.status is PlanStatus.TIMEOUT:
