@@ -501,3 +501,27 @@ def test_a_method_with_thousands_of_subtasks(ordered: bool) -> None:
     swapped = plan.replace("1 a o0\n2 a o1\n", "1 a o1\n2 a o0\n", 1)
     bad = hddl.verify(d, p, swapped)
     assert bad.codes() == ["H920"], bad.to_text()[:2_000]
+
+
+def _deep(n: int) -> tuple[hddl.Domain, hddl.Problem, str]:
+    d = hddl.parse_domain("""(define (domain r) (:requirements :hierarchy) (:predicates (p))
+      (:task t :parameters ())
+      (:method step :parameters () :task (t) :precondition (p) :ordered-subtasks (and (a) (t)))
+      (:method stop :parameters () :task (t) :ordered-subtasks ())
+      (:action a :parameters () :precondition (p) :effect (p)))""")
+    p = hddl.parse_problem("(define (problem q) (:domain r) (:htn :ordered-subtasks (t)) (:init (p)))")
+    steps = "".join(f"{i} a\n" for i in range(n))
+    decs = "".join(f"{n + i} t -> step {i} {n + i + 1}\n" for i in range(n)) + f"{2 * n} t -> stop\n"
+    return d, p, f"==>\n{steps}root {n}\n{decs}<==\n"
+
+
+def test_a_decomposition_thousands_of_levels_deep() -> None:
+    """3,000 nested decompositions (a recursive method's plan): walked without recursion and
+    without a set of ancestors per level (that was quadratic: 100,000 levels ran out of memory;
+    now about 40 s under load, see docs/verify.md)."""
+    d, p, plan = _deep(3_000)
+    report = hddl.verify(d, p, plan)
+    assert report.ok, report.to_text()[:2_000]
+    bad = hddl.verify(d, p, plan.replace("6000 t -> stop", "6000 t -> step"))
+    assert bad.codes() == ["H915"] and bad.errors[0].span is not None
+    assert bad.errors[0].span.line == plan.splitlines().index("6000 t -> stop") + 1

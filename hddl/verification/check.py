@@ -62,8 +62,8 @@ from .world import StateLog, Unbound, World
 __all__ = ["verify"]
 
 _CONTEXT = "plan"
-#: a pending recursive call of ``_Checker._visit``: (app, applied, lb, lo, hi, stack)
-_Call = tuple["_Applied", dict[int, "_Applied"], int, int, int, frozenset[int]]
+#: a pending recursive call of ``_Checker._visit``: (app, applied, lb, lo, hi, path, child id)
+_Call = tuple["_Applied", dict[int, "_Applied"], int, int, int, set[int], int]
 #: matchings of children to subtasks tried per task before giving up on the orderings
 _MAX_MATCHINGS = 256
 
@@ -957,20 +957,26 @@ class _Checker:
         """Walk the decomposition top down (a trampoline over generators: trees of recursive
         domains are deeper than Python's recursion limit)."""
         n = len(self.plan.steps)
-        frames: list[Generator[_Call, int, int]] = [self._visit(top, applied, 0, 0, n, frozenset())]
-        result = 0
+        # the ids of the tasks being visited, shared by all frames (a set per frame made the
+        # walk quadratic in the depth: 100,000 nested decompositions ran out of memory)
+        path: set[int] = set()
+        frames: list[tuple[Generator[_Call, int, int], int | None]] = [
+            (self._visit(top, applied, 0, 0, n, path), None)
+        ]
         sending: int | None = None
         while frames:
             try:
-                call = frames[-1].send(sending) if sending is not None else next(frames[-1])
+                gen = frames[-1][0]
+                call = gen.send(sending) if sending is not None else next(gen)
             except StopIteration as stop:
-                frames.pop()
-                result = int(stop.value)
-                sending = result
+                _, child = frames.pop()
+                if child is not None:
+                    path.discard(child)
+                sending = int(stop.value)
                 continue
             sending = None
-            frames.append(self._visit(*call))
-        del result
+            path.add(call[6])
+            frames.append((self._visit(*call[:6]), call[6]))
 
     def _visit(
         self,
@@ -979,7 +985,7 @@ class _Checker:
         lb: int,
         lo: int,
         hi: int,
-        stack: frozenset[int],
+        path: set[int],
     ) -> Generator[_Call, int, int]:
         """Check the method precondition of ``app`` and its subtree; returns the latest
         precondition point chosen in the subtree (a lower bound for ordered successors)."""
@@ -993,9 +999,9 @@ class _Checker:
         finished: dict[int, int] = {}
         if not app.assignment:
             for child in app.children:
-                if child in stack:
+                if child in path:
                     continue
-                got = yield from self._visit_child(child, applied, chosen, lo, hi, stack)
+                got = yield from self._visit_child(child, applied, chosen, lo, hi, path)
                 finished[child] = got
                 latest = max(latest, got)
             return latest
@@ -1021,15 +1027,15 @@ class _Checker:
                 c_lb = max(c_lb, done_before.get(p, chosen), finished.get(assign[p], 0))
             last_before[i], done_before[i] = c_lo, c_lb
             child = assign[i]
-            if child in stack:
+            if child in path:
                 continue
-            got = yield from self._visit_child(child, applied, c_lb, c_lo, first_after[i], stack)
+            got = yield from self._visit_child(child, applied, c_lb, c_lo, first_after[i], path)
             finished[child] = got
             latest = max(latest, got)
         return latest
 
     def _visit_child(
-        self, child: int, applied: dict[int, _Applied], c_lb: int, c_lo: int, c_hi: int, stack: frozenset[int]
+        self, child: int, applied: dict[int, _Applied], c_lb: int, c_lo: int, c_hi: int, path: set[int]
     ) -> Generator[_Call, int, int]:
         cn = self.nodes[child]
         sub = applied.get(child)
@@ -1037,7 +1043,7 @@ class _Checker:
             return cn.pos + 1
         if sub is None:
             return c_lb
-        got = yield (sub, applied, c_lb, c_lo, c_hi, stack | {child})
+        got = yield (sub, applied, c_lb, c_lo, c_hi, path, child)
         return got
 
     def _method_point(self, app: _Applied, lo: int, hi: int) -> int:
