@@ -154,3 +154,21 @@ def test_problem_forms_are_limited_too() -> None:
     goal = nest(5_000, "or", "(q)")
     loaded = hddl.load(f"(define (problem g) (:domain d) (:objects o) (:init) (:goal {goal}))")
     assert [x.code for x in loaded.report.errors] == ["H049"]
+
+
+def test_every_command_works_at_the_limit(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The commands on a file nested exactly as deep as the parser reads: ``hddl fmt``,
+    ``hddl parse --json``, ``hddl check`` (with a plan) and ``hddl plan`` (fmt and parse --json
+    raised RecursionError from 500 levels before the limit existed)."""
+    f, pf, out = tmp_path / "d.hddl", tmp_path / "p.hddl", tmp_path / "plan.txt"
+    f.write_text(domain_text(nest(AT_LIMIT, "mix"), DEEP_EFFECT))
+    pf.write_text(PROBLEM)
+    assert main(["fmt", str(f)]) == 0
+    formatted = capsys.readouterr().out
+    assert hddl.parse_domain(formatted) == hddl.parse_domain(f)
+    assert main(["parse", "--json", str(f)]) == 0
+    assert json.loads(capsys.readouterr().out)["actions"][0]["name"] == "a"
+    assert main(["plan", str(f), str(pf), "--timeout", "0", "--max-nodes", str(BUDGET), "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(f), str(pf), "--plan", str(out)]) == 0
+    assert "plan valid: " in capsys.readouterr().out
