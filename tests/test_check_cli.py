@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import stat
-import sys
-import textwrap
 from pathlib import Path
+from typing import Any
 
 import pytest
+from test_backends_replay import replay  # noqa: F401  (fixture)
 
 from hddl.cli import main
 
@@ -75,25 +74,20 @@ def test_syntax_error_is_a_finding(tmp_path: Path, capsys: pytest.CaptureFixture
     assert f"{p}:" in out and "error[H0" in out
 
 
-def _stand_in(tmp_path: Path, name: str, body: str) -> Path:
-    p = tmp_path / name
-    p.write_text(f"#!{sys.executable}\n" + textwrap.dedent(body))
-    p.chmod(p.stat().st_mode | stat.S_IXUSR)
-    return p
-
-
-def test_external_backends(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    exe = _stand_in(tmp_path, "pandaPIparser", 'import sys\nprint("Method m-move task fly does not exist.")\nsys.exit(255)\n')
-    monkeypatch.setenv("HDDL_PANDA_PARSER", str(exe))
-    monkeypatch.setenv("HDDL_ANALYZER", str(tmp_path / "missing-analyzer"))
-    path = str(FIXTURES / "h201-ok.hddl")
-    assert main(["check", path, "--backend", "panda"]) == 1
+def test_external_backends(replay: Any, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:  # noqa: F811
+    """pandaPIparser's recorded answer on the undeclared-subtask case (the stand-in replays it,
+    argv checked): one H950 on the method; a missing analyzer is a usage error when asked for by
+    name and skipped with "all", where the finding both report is shown once."""
+    case = replay("undeclared-subtask").case
+    monkeypatch.setenv("HDDL_ANALYZER", str(case / "missing-analyzer"))
+    d, p = str(case / "domain.hddl"), str(case / "problem.hddl")
+    assert main(["check", d, p, "--backend", "panda"]) == 1
     out = capsys.readouterr().out
-    assert "error[H950]: pandaPIparser: Method m-move task fly does not exist." in out
-    assert f"{path}:" in out  # placed on the method's line
+    assert f"{d}:17:3: error[H950]: pandaPIparser: There is no declaration of the subtask fly-to in the input" in out
+    assert out.count("error[") == 1  # the banner and the restatements are not findings
     # the analyzer is missing: asked for explicitly, that is a usage error; with "all" it is skipped
-    assert main(["check", path, "--backend", "hddl-parser"]) == 2
+    assert main(["check", d, p, "--backend", "hddl-parser"]) == 2
     assert "hddl_analyzer not found" in capsys.readouterr().err
-    assert main(["check", path, "--backend", "all"]) == 1
+    assert main(["check", d, p, "--backend", "all"]) == 1
     out = capsys.readouterr().out
-    assert "info[H961]" in out and "error[H950]" in out
+    assert "info[H961]" in out and "(also reported by pandaPIparser)" in out and "H950" not in out

@@ -354,30 +354,26 @@ def test_importing_submodules_keeps_the_api_functions() -> None:
     assert subprocess.run([sys.executable, "-c", code], timeout=600).returncode == 0
 
 
-FAKE_PANDA = """#!{python}
-import sys
-text = open(sys.argv[1]).read()  # pandaPIparser DOMAIN PROBLEM OUT (no -C)
-if "panda-ok" in text:
-    sys.exit(0)
-print("Task make-clear is not declared properly")
-sys.exit(1)
-"""
-
-
+@pytest.mark.live
 def test_external_backend_findings_go_to_repair(
     server: FakeLLMServer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    tool = tmp_path / "pandaPIparser"
-    tool.write_text(FAKE_PANDA.format(python=sys.executable))
-    tool.chmod(0o755)
-    monkeypatch.setenv("HDDL_PANDA_PARSER", str(tool))
-    fixed = GOOD.replace("; Helper: nothing stands on ?x.", "; Helper: nothing stands on ?x. panda-ok")
-    assert fixed != GOOD
-    server.push(text(GOOD), text(fixed))
+    """The shipped pandaPIparser (issue 12: no stand-in written from documentation) checks a
+    reply the native validator accepts: PANDA's grammar has no ``either`` in parameter lists,
+    and its finding alone reaches the repair prompt, without its banner."""
+    from conftest import live_panda_parser
+
+    monkeypatch.setenv("HDDL_PANDA_PARSER", live_panda_parser())
+    either = GOOD.replace("(?x - block)", "(?x - (either block))", 1)
+    assert either != GOOD
+    server.push(text(either), text(GOOD))
     r = run(server, tmp_path, backends=("native", "panda"))
     assert [a.status.value for a in r.attempts] == ["invalid", "valid"]
-    assert "H950" in {d["code"] for d in r.attempts[0].diagnostics}
-    assert "pandaPIparser: Task make-clear is not declared properly" in server.requests[1].text
+    assert [d["code"] for d in r.attempts[0].diagnostics if d["severity"] == "error"] == ["H952"]
+    prompt = server.requests[1].text
+    assert "pandaPIparser: parse error in line" in prompt and "expecting NAME" in prompt
+    for noise in ("configured as follows", "Colors in output", "\x1b"):
+        assert noise not in prompt
     assert r.status is LearnStatus.VALID
 
 
