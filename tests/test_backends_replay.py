@@ -358,3 +358,17 @@ def test_both_tools_and_the_native_validator_name_one_finding_once(replay: Any) 
     report = combine(combine(hddl.validate(d, p), panda.check(d, p)), hddl_parser.check(d, p))
     [err] = report.errors
     assert err.code == "H115" and err.message.endswith("(also reported by pandaPIparser, hddl_analyzer)")
+
+
+@pytest.mark.live
+def test_live_parser_drops_its_own_top_method(monkeypatch: pytest.MonkeyPatch) -> None:
+    """After a duplicate task PANDA also complains about "__top_method", its own compiled
+    initial network: only the real finding is reported, on the declaration."""
+    monkeypatch.setenv("HDDL_PANDA_PARSER", live_panda_parser())
+    text = (_case("valid-small") / "domain.hddl").read_text()
+    i = text.index("(:task deliver")
+    twice = text[:i] + "(:task deliver :parameters (?p - package))\n  " + text[i:]
+    report = panda.check(twice)
+    assert [(d.code, d.context) for d in report] == [("H950", "task deliver")], report.to_text()
+    assert "Duplicate abstract task deliver" in report.diagnostics[0].message
+    assert not any("__top" in d.message for d in report)

@@ -80,6 +80,7 @@ _FINDINGS: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"^Task (?P<decl>\S+) has the predicate \"(?P<sym>[^\"]+)\""), "task"),
     (re.compile(r"^Task (?P<decl>\S+) predicate [+-]?(?P<sym>\S+) does not exist"), "task"),
     (re.compile(r"^Task (?P<decl>\S+) precondition on [+-]?(?P<sym>[^\s:]+):"), "task"),
+    (re.compile(r"^Duplicate (?:\w+ )?task (?P<decl>\S+)"), "task"),
     (re.compile(r"^(?P<kind>Method|Task|Action) (?P<decl>[^\s\"]+)"), ""),
 )
 _ERROR_WORDS = re.compile(
@@ -225,6 +226,9 @@ class _Finding:
     syntax: bool = False
 
 
+_TOP = re.compile(r"\b__top(?:_method)?\b")
+
+
 def parse_messages(output: str, files: Files, *, failed: bool) -> list[Diagnostic]:
     """Diagnostics from pandaPIparser's output (stdout and stderr).
 
@@ -291,6 +295,12 @@ def parse_messages(output: str, files: Files, *, failed: bool) -> list[Diagnosti
         found.append(f)
         if symbol:
             by_symbol.setdefault(symbol.casefold(), []).append(f)
+    # PANDA compiles the initial network into a method "__top_method" of a task "__top"; after
+    # an error in the domain (a duplicate task) it may also complain about those, which are
+    # not the user's declarations: a consequence, dropped when there is a real finding
+    real = [f for f in found if not _TOP.search(f.text)]
+    if real:
+        found = real
     diags: list[Diagnostic] = []
     for f in found:
         if f.syntax:
