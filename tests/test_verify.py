@@ -516,12 +516,22 @@ def _deep(n: int) -> tuple[hddl.Domain, hddl.Problem, str]:
 
 
 def test_a_decomposition_thousands_of_levels_deep() -> None:
-    """3,000 nested decompositions (a recursive method's plan): walked without recursion and
-    without a set of ancestors per level (that was quadratic: 100,000 levels ran out of memory;
-    now about 40 s under load, see docs/verify.md)."""
-    d, p, plan = _deep(3_000)
-    report = hddl.verify(d, p, plan)
+    """1,500 nested decompositions (a recursive method's plan): walked without recursion and
+    without a set of ancestors per level, which made memory quadratic in the depth (216 MB at
+    3,000 levels, 57 MB at 1,500, out of memory at 100,000; now 5.5 MB at 1,500, linear). Memory,
+    unlike time, does not depend on the machine's load."""
+    import tracemalloc
+
+    d, p, plan = _deep(1_500)
+    parsed = hddl.parse_plan(plan)
+    tracemalloc.start()
+    try:
+        report = hddl.verify(d, p, parsed)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
     assert report.ok, report.to_text()[:2_000]
-    bad = hddl.verify(d, p, plan.replace("6000 t -> stop", "6000 t -> step"))
+    assert peak < 25 * 2**20, f"{peak / 2**20:.0f} MB"
+    bad = hddl.verify(d, p, plan.replace("3000 t -> stop", "3000 t -> step"))
     assert bad.codes() == ["H915"] and bad.errors[0].span is not None
-    assert bad.errors[0].span.line == plan.splitlines().index("6000 t -> stop") + 1
+    assert bad.errors[0].span.line == plan.splitlines().index("3000 t -> stop") + 1
