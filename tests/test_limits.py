@@ -70,6 +70,22 @@ def wide_action(params: int, objects: int) -> tuple[hddl.Domain, hddl.Problem]:
     return d, p
 
 
+def self_reference_domain(n: int) -> tuple[hddl.Domain, hddl.Problem]:
+    """A method whose ``n`` subtasks are all its own task (the issue's "million
+    self-references", scaled down): unsolvable, and every subtask is joined."""
+    subs = " ".join(f"(t{i} (t ?x))" for i in range(n))
+    d = hddl.parse_domain(
+        "(define (domain d) (:requirements :hierarchy) (:predicates (p ?x)) (:task t :parameters (?x))"
+        f" (:method m :parameters (?x) :task (t ?x) :subtasks (and {subs}))"
+        " (:method base :parameters (?x) :task (t ?x) :ordered-subtasks (a ?x))"
+        " (:action a :parameters (?x) :precondition (p ?x) :effect (not (p ?x))))"
+    )
+    p = hddl.parse_problem(
+        "(define (problem q) (:domain d) (:objects o0 o1) (:htn :ordered-subtasks (t o0)) (:init (p o1)))"
+    )
+    return d, p
+
+
 def chain_domain(n: int) -> tuple[hddl.Domain, hddl.Problem]:
     """Reachability needs ``n`` rounds (each step enables the next), pruning walks ``n`` tasks."""
     objs = " ".join(f"o{i}" for i in range(n))
@@ -109,11 +125,13 @@ def _steps(d: hddl.Domain, p: hddl.Problem) -> int:
         ("subtasks", "methods"),  # a method with 8,000 subtasks: the join over 8,000 literals
         ("wide", "core"),  # an 8-parameter action over 30 objects: the join enumerates
         ("chain", "reachability"),
+        ("self-references", "methods"),  # 5,000 subtasks naming the method's own task
     ],
 )
 def test_the_deadline_stops_each_pass_inside_its_loop(case: str, module: str) -> None:
     d, p = {"subtasks": lambda: subtasks_domain(8_000), "wide": lambda: wide_action(8, 30),
-            "chain": lambda: chain_domain(300)}[case]()
+            "chain": lambda: chain_domain(300),
+            "self-references": lambda: self_reference_domain(5_000)}[case]()
     lim = Expiring(after=2_000)
     with pytest.raises(GroundTimeout) as info:
         ground(d, p, limits=lim)
@@ -144,6 +162,14 @@ def test_join_order_is_linearithmic() -> None:
     small = _steps(*subtasks_domain(2_000))
     big = _steps(*subtasks_domain(8_000))
     assert big < 4.6 * small
+
+
+def test_self_references_are_grounded_in_linear_steps() -> None:
+    """A method with n self-referencing subtasks (the issue's million ran past 180 s): the
+    grounding steps grow linearly, so the deadline, read every 256 steps, is met."""
+    small = _steps(*self_reference_domain(1_000))
+    big = _steps(*self_reference_domain(4_000))
+    assert big < 4.4 * small
 
 
 def _reference_order(literals: list[_Literal], relations: dict[str, _Relation], bound: list[bool]) -> list[int]:
