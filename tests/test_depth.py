@@ -98,6 +98,8 @@ def test_deeper_is_one_located_error(levels: int, tmp_path: Path, capsys: pytest
     report = hddl.validate(text)
     assert not report.ok and "H049" in {x.code for x in report.errors}
     assert hddl.plan(text, PROBLEM).status is hddl.PlanStatus.ERROR
+    verdict = hddl.verify(text, PROBLEM, "==>\n1 a o\nroot 0\n0 t o -> m 1\n<==\n")
+    assert not verdict.ok and "H049" in verdict.codes()
     pddl = f"(define (problem g) (:domain d) (:objects o) (:init (p o)) (:goal {nest(levels, 'and', '(q)')}))"
     with pytest.raises((hddl.ParseError, hddl.GoalProblemError)):
         hddl.goal_problem(hddl.parse_domain(domain_text("(p ?x)")), pddl)
@@ -106,11 +108,14 @@ def test_deeper_is_one_located_error(levels: int, tmp_path: Path, capsys: pytest
     f.write_text(text)
     pf = tmp_path / "p.hddl"
     pf.write_text(PROBLEM)
+    plan = tmp_path / "plan.txt"
+    plan.write_text("==>\n1 a o\nroot 0\n0 t o -> m 1\n<==\n")
     for argv, status in (
         (["check", str(f)], 1),
         (["fmt", str(f)], 2),
         (["parse", "--json", str(f)], 2),
         (["plan", str(f), str(pf)], 2),
+        (["check", str(f), str(pf), "--plan", str(plan)], 1),
     ):
         assert main(argv) == status, argv
         out, err = capsys.readouterr()
@@ -118,7 +123,10 @@ def test_deeper_is_one_located_error(levels: int, tmp_path: Path, capsys: pytest
         assert "Traceback" not in out + err
 
 
-def test_a_deep_model_reply_goes_back_to_the_model(tmp_path: Path) -> None:
+@pytest.mark.parametrize("levels", [600, 5_000, 100_000])
+def test_a_deep_model_reply_goes_back_to_the_model(levels: int, tmp_path: Path) -> None:
+    """``vision2htn learn`` on a reply nested deep: one located error back to the model, whose
+    next reply is learned (600 crashed it in ``hddl.dumps``)."""
     from fake_llm_server import FakeLLMServer, text
 
     from vision2htn.learning import LearnStatus, learn
@@ -127,7 +135,7 @@ def test_a_deep_model_reply_goes_back_to_the_model(tmp_path: Path) -> None:
     bw = Path(__file__).resolve().parent.parent / "examples" / "blocksworld"
     good = (bw / "domain.hddl").read_text()
     i = good.index(":precondition (") + len(":precondition ")
-    deep = good[:i] + "(and " * 600 + good[i:].replace(")", ")" + ")" * 600, 1)
+    deep = good[:i] + "(and " * levels + good[i:].replace(")", ")" + ")" * levels, 1)
     with FakeLLMServer() as srv:
         srv.push(text(deep), text(good))
         env = {"OPENAI_API_KEY": "sk-test"}
@@ -146,3 +154,21 @@ def test_problem_forms_are_limited_too() -> None:
     goal = nest(5_000, "or", "(q)")
     loaded = hddl.load(f"(define (problem g) (:domain d) (:objects o) (:init) (:goal {goal}))")
     assert [x.code for x in loaded.report.errors] == ["H049"]
+
+
+def test_every_command_works_at_the_limit(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The commands on a file nested exactly as deep as the parser reads: ``hddl fmt``,
+    ``hddl parse --json``, ``hddl check`` (with a plan) and ``hddl plan`` (fmt and parse --json
+    raised RecursionError from 500 levels before the limit existed)."""
+    f, pf, out = tmp_path / "d.hddl", tmp_path / "p.hddl", tmp_path / "plan.txt"
+    f.write_text(domain_text(nest(AT_LIMIT, "mix"), DEEP_EFFECT))
+    pf.write_text(PROBLEM)
+    assert main(["fmt", str(f)]) == 0
+    formatted = capsys.readouterr().out
+    assert hddl.parse_domain(formatted) == hddl.parse_domain(f)
+    assert main(["parse", "--json", str(f)]) == 0
+    assert json.loads(capsys.readouterr().out)["actions"][0]["name"] == "a"
+    assert main(["plan", str(f), str(pf), "--timeout", "0", "--max-nodes", str(BUDGET), "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(f), str(pf), "--plan", str(out)]) == 0
+    assert "plan valid: " in capsys.readouterr().out

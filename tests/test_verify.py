@@ -468,3 +468,70 @@ def test_same_named_subtasks_still_rejected_when_no_matching_fits() -> None:
     d, p = hddl.parse_domain(KITCHEN), hddl.parse_problem(KITCHEN_PROBLEM.replace("tomato n0 onion n1)", "tomato n1 onion n0)"))
     report = hddl.verify(d, p, SERVE_PLAN)
     assert report.codes() == ["H921"], report.to_text()
+
+
+# ------------------------------------------------------------------ issue 12: wide methods
+
+def _wide(n: int, ordered: bool) -> tuple[hddl.Domain, hddl.Problem, str]:
+    subs = " ".join(f"(t{i} (a o{i % 3}))" for i in range(n))
+    if ordered:
+        net = f":ordered-subtasks (and {subs})"
+    else:  # a chain written as pairs, most of them redundant
+        pairs = " ".join(f"(< t{i} t{i + 1})" for i in range(n - 1)) + " (< t0 t2)"
+        net = f":subtasks (and {subs}) :ordering (and {pairs})"
+    d = hddl.parse_domain(f"""(define (domain w) (:requirements :hierarchy)
+      (:predicates (p ?x)) (:task t :parameters ())
+      (:method m :parameters () :task (t) :precondition (and) {net})
+      (:action a :parameters (?x) :effect (p ?x)))""")
+    p = hddl.parse_problem("(define (problem q) (:domain w) (:objects o0 o1 o2) (:htn :ordered-subtasks (t)) (:init))")
+    steps = "".join(f"{i + 1} a o{i % 3}\n" for i in range(n))
+    children = " ".join(str(i + 1) for i in range(n))
+    return d, p, f"==>\n{steps}root 0\n0 t -> m {children}\n<==\n"
+
+
+@pytest.mark.parametrize("ordered", [True, False], ids=["ordered", "partial-order"])
+def test_a_method_with_thousands_of_subtasks(ordered: bool) -> None:
+    """2,500 subtasks: more than Python's recursion limit, and a transitive ordering of 3
+    million pairs; matched and checked without recursion, in time linear in the method's size
+    (a recursive matcher raised RecursionError from 1,000 subtasks)."""
+    d, p, plan = _wide(2_500, ordered)
+    report = hddl.verify(d, p, plan)
+    assert report.ok, report.to_text()[:2_000]
+    # the first two steps swapped (same arguments would still fit: o0 and o1 differ)
+    swapped = plan.replace("1 a o0\n2 a o1\n", "1 a o1\n2 a o0\n", 1)
+    bad = hddl.verify(d, p, swapped)
+    assert bad.codes() == ["H920"], bad.to_text()[:2_000]
+
+
+def _deep(n: int) -> tuple[hddl.Domain, hddl.Problem, str]:
+    d = hddl.parse_domain("""(define (domain r) (:requirements :hierarchy) (:predicates (p))
+      (:task t :parameters ())
+      (:method step :parameters () :task (t) :precondition (p) :ordered-subtasks (and (a) (t)))
+      (:method stop :parameters () :task (t) :ordered-subtasks ())
+      (:action a :parameters () :precondition (p) :effect (p)))""")
+    p = hddl.parse_problem("(define (problem q) (:domain r) (:htn :ordered-subtasks (t)) (:init (p)))")
+    steps = "".join(f"{i} a\n" for i in range(n))
+    decs = "".join(f"{n + i} t -> step {i} {n + i + 1}\n" for i in range(n)) + f"{2 * n} t -> stop\n"
+    return d, p, f"==>\n{steps}root {n}\n{decs}<==\n"
+
+
+def test_a_decomposition_thousands_of_levels_deep() -> None:
+    """1,500 nested decompositions (a recursive method's plan): walked without recursion and
+    without a set of ancestors per level, which made memory quadratic in the depth (216 MB at
+    3,000 levels, 57 MB at 1,500, out of memory at 100,000; now 5.5 MB at 1,500, linear). Memory,
+    unlike time, does not depend on the machine's load."""
+    import tracemalloc
+
+    d, p, plan = _deep(1_500)
+    parsed = hddl.parse_plan(plan)
+    tracemalloc.start()
+    try:
+        report = hddl.verify(d, p, parsed)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert report.ok, report.to_text()[:2_000]
+    assert peak < 25 * 2**20, f"{peak / 2**20:.0f} MB"
+    bad = hddl.verify(d, p, plan.replace("3000 t -> stop", "3000 t -> step"))
+    assert bad.codes() == ["H915"] and bad.errors[0].span is not None
+    assert bad.errors[0].span.line == plan.splitlines().index("3000 t -> stop") + 1
