@@ -84,13 +84,17 @@ def ground(
     deadline: float | None = None,
     max_methods: int = 2_000_000,
     bottom_up_limit: int = 100_000,
+    top_down_limit: int = 300_000,
     limits: Limits | None = None,
 ) -> GroundModel:
     """Ground ``problem`` over ``domain`` with reachability pruning.
 
-    Methods are grounded bottom-up (from the action instances upwards); when that produces more
-    than ``bottom_up_limit`` methods (a task with many parameters, only a few instances of which
-    the initial network needs), top-down instead (from the initial network's tasks downwards).
+    Methods are grounded bottom-up (from the action instances upwards) and cut to what the
+    initial network reaches; when that produces more than ``bottom_up_limit`` methods (a task
+    with many parameters, only a few instances of which the initial network needs), top-down
+    instead (from the initial network's tasks downwards); when that produces more than
+    ``top_down_limit`` (variables only compound subtasks bind, enumerated over their types),
+    bottom-up again, up to ``max_methods``.
     Raises :class:`GroundError` on input the planner cannot handle (or beyond ``max_methods``
     methods), :class:`GroundTimeout` when ``deadline`` (a ``time.monotonic()`` value) passes and
     :class:`GroundMemout` when the memory limit of ``limits`` is exceeded (``limits``, shared
@@ -99,7 +103,7 @@ def ground(
     if limits is None:
         limits = Limits(deadline if deadline is not None else INF)
     try:
-        return _ground(domain, problem, limits, max_methods, bottom_up_limit)
+        return _ground(domain, problem, limits, max_methods, bottom_up_limit, top_down_limit)
     except Stop as stop:
         if stop.outcome == "memout":
             raise GroundMemout from None
@@ -112,6 +116,7 @@ def _ground(
     limits: Limits,
     max_methods: int,
     bottom_up_limit: int,
+    top_down_limit: int,
 ) -> GroundModel:
     t0 = time.monotonic()
     if problem.htn is None:
@@ -130,7 +135,9 @@ def _ground(
     limits.check()
 
     lms, total_order = lift_methods(g, inst, domain, problem)
-    raw_methods, mode = ground_methods(g, lms, facts, acts.relations, max_methods, bottom_up_limit)
+    raw_methods, mode = ground_methods(
+        g, lms, facts, acts.relations, max_methods, bottom_up_limit, top_down_limit
+    )
     t_methods = time.monotonic()
     limits.check()
     limits.check_memory()

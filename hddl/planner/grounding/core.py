@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -21,6 +22,10 @@ from .model import GroundError
 
 # a term compiled against a variable list: ("v", index) or ("c", object index)
 CTerm = tuple[str, int]
+
+
+class JoinOverflow(Exception):
+    """A join produced more rows than its ``max_rows``."""
 
 
 class _Relation:
@@ -174,10 +179,13 @@ class _Grounder:
         free: list[int],
         free_domains: list[tuple[int, ...]],
         out: list[tuple[int, ...]],
+        max_rows: int,
     ) -> None:
         """A complete binding of the joined variables, times every value of the free ones."""
         if not free:
             out.append(tuple(binding))
+            if len(out) > max_rows:
+                raise JoinOverflow
             return
         step = self.limits.step
         for combo in itertools.product(*free_domains):
@@ -185,6 +193,8 @@ class _Grounder:
             for k, v in zip(free, combo, strict=True):
                 binding[k] = v
             out.append(tuple(binding))
+            if len(out) > max_rows:
+                raise JoinOverflow
         for k in free:
             binding[k] = -1
 
@@ -194,10 +204,14 @@ class _Grounder:
         literals: Sequence[_Literal],
         relations: dict[str, _Relation],
         bound: Sequence[int] | None = None,
+        max_rows: int | None = None,
     ) -> list[tuple[int, ...]]:
         """All bindings of the variables (``domains[i]`` the objects variable ``i`` may take)
         under which every literal's tuple is in its relation.  ``bound`` pre-binds variables
-        (-1 = free)."""
+        (-1 = free).  Raises :class:`JoinOverflow` as soon as there are more than
+        ``max_rows`` bindings (the result is a list: a cross product of billions must stop
+        before it is built, not after)."""
+        cap = max_rows if max_rows is not None else sys.maxsize
         n = len(domains)
         binding = list(bound) if bound is not None else [-1] * n
         dom_sets = [frozenset(d) for d in domains]
@@ -236,7 +250,7 @@ class _Grounder:
         free_domains = [domains[k] for k in free]
 
         if not steps:
-            self._emit(binding, free, free_domains, out)
+            self._emit(binding, free, free_domains, out, cap)
             return out
         # depth-first over the steps on an explicit stack of row iterators (a method with
         # thousands of subtasks joins thousands of literals)
@@ -271,7 +285,7 @@ class _Grounder:
             if not ok:
                 continue
             if depth + 1 == last:
-                self._emit(binding, free, free_domains, out)
+                self._emit(binding, free, free_domains, out, cap)
             else:
                 stack.append(rows(depth + 1))
         del rows

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from ... import ast
 from ...ast import key
 from ..limits import Limits
-from .core import CTerm, _Grounder, _Literal, _Relation
+from .core import CTerm, JoinOverflow, _Grounder, _Literal, _Relation
 from .formulas import _formula_vars, _Instantiator, _positive_atoms
 from .model import GF, TOP_NAME, GroundError
 
@@ -107,7 +107,11 @@ def _bottom_up(
             pre_fn, cons_fn = lm.pre, lm.cons
             tk = key(lm.m.task)
             head_rel = rels[_TASK_REL + tk]
-            for b in g.join(lm.domains, lm.literals, rels):
+            try:
+                rows = g.join(lm.domains, lm.literals, rels, max_rows=limit)
+            except JoinOverflow:
+                raise _TooMany from None
+            for b in rows:
                 if b in seen:
                     continue
                 seen.add(b)
@@ -125,10 +129,51 @@ def _bottom_up(
         changed_tasks = new_tasks
     top_li = len(lms) - 1
     top = lms[top_li]
-    for b in g.join(top.domains, top.literals, rels):
+    try:
+        rows = g.join(top.domains, top.literals, rels, max_rows=limit)
+    except JoinOverflow:
+        raise _TooMany from None
+    for b in rows:
         if top.cons is None or not top.cons(b):
             raw.append((top_li, b, True))
-    return raw
+    return _from_top(g, lms, raw)
+
+
+def _from_top(g: _Grounder, lms: list[_LM], raw: list[RawMethod]) -> list[RawMethod]:
+    """The bottom-up methods that decompose a task instance reachable from the initial
+    network, in their original order.  Sound: a decomposition only ever applies methods to
+    task instances that the initial network or an applied method's network contains, so a
+    method of an unreachable instance is in no decomposition.  Done on the raw tuples, before
+    the model is built, so a bottom-up pass that reaches far more than the initial network
+    needs (every instance of a recursive task over every argument) costs no ground objects."""
+    top_li = len(lms) - 1
+    by_head: dict[tuple[str, tuple[int, ...]], list[int]] = {}
+    todo: list[int] = []
+    for ri, (li, b, _) in enumerate(raw):
+        g.limits.step()
+        if li == top_li:
+            todo.append(ri)
+        else:
+            lm = lms[li]
+            by_head.setdefault((key(lm.m.task), _row(lm.head, b)), []).append(ri)
+    keep = [False] * len(raw)
+    for ri in todo:
+        keep[ri] = True
+    seen: set[tuple[str, tuple[int, ...]]] = set()
+    while todo:
+        li, b, _ = raw[todo.pop()]
+        for k, terms in lms[li].sub_terms:
+            g.limits.step()
+            if k not in g.tasks:
+                continue
+            inst = (k, _row(terms, b))
+            if inst in seen:
+                continue
+            seen.add(inst)
+            for ri in by_head.get(inst, ()):
+                keep[ri] = True
+                todo.append(ri)
+    return [r for r, k in zip(raw, keep, strict=True) if k]
 
 
 def _top_down(
@@ -149,9 +194,7 @@ def _top_down(
     def emit(li: int, b: tuple[int, ...], pre_gf: GF) -> None:
         raw.append((li, b, pre_gf))
         if len(raw) > limit:
-            raise GroundError(
-                f"grounding produced more than {limit} methods; the domain is too large to ground"
-            )
+            raise _TooMany
         for k, terms in lms[li].sub_terms:
             if k in g.tasks:
                 inst = (k, _row(terms, b))
@@ -161,7 +204,11 @@ def _top_down(
 
     top_li = len(lms) - 1
     top = lms[top_li]
-    for b in g.join(top.domains, local[top_li], rels):
+    try:
+        rows = g.join(top.domains, local[top_li], rels, max_rows=limit)
+    except JoinOverflow:
+        raise _TooMany from None
+    for b in rows:
         if top.cons is None or not top.cons(b):
             emit(top_li, b, True)
     while todo:
@@ -179,7 +226,11 @@ def _top_down(
                     ok = ok and bound[t[1]] == v
             if not ok:
                 continue
-            for b in g.join(lm.domains, local[li], rels, bound):
+            try:
+                rows = g.join(lm.domains, local[li], rels, bound, max_rows=limit - len(raw))
+            except JoinOverflow:
+                raise _TooMany from None
+            for b in rows:
                 g.limits.step()
                 pre_gf = lm.pre(b)
                 if pre_gf is False or (lm.cons is not None and lm.cons(b)):
@@ -306,8 +357,15 @@ def ground_methods(
     action_relations: dict[str, _Relation],
     max_methods: int,
     bottom_up_limit: int,
+    top_down_limit: int,
 ) -> tuple[list[RawMethod], str]:
-    """The raw method instances, bottom-up or (beyond ``bottom_up_limit``) top-down, and which."""
+    """The raw method instances and the direction that produced them: bottom-up up to
+    ``bottom_up_limit`` methods; beyond, top-down up to ``top_down_limit``; beyond that too,
+    bottom-up again up to ``max_methods``.  Either direction alone is complete (what the other
+    would exclude, the pruning removes), so the order only decides the cost: a bottom-up pass
+    explodes where a task has many parameters of which the initial network fixes most (a
+    cross product of independent subtask instances), a top-down pass where methods have
+    variables that only compound subtasks bind (enumerated over their types)."""
     rels: dict[str, _Relation] = dict(facts)
     rels.update({_ACTION_REL + k: rel for k, rel in action_relations.items()})
     for k in g.tasks:
@@ -315,4 +373,19 @@ def ground_methods(
     try:
         return _bottom_up(g, lms, rels, min(max_methods, bottom_up_limit)), "bottom-up"
     except _TooMany:
-        return _top_down(g, lms, rels, max_methods), "top-down"
+        pass
+    try:
+        return _top_down(g, lms, rels, min(max_methods, top_down_limit)), "top-down"
+    except _TooMany:
+        if top_down_limit >= max_methods:
+            raise GroundError(_too_many(max_methods)) from None
+    for k in g.tasks:  # the first bottom-up pass filled them
+        rels[_TASK_REL + k] = _Relation()
+    try:
+        return _bottom_up(g, lms, rels, max_methods), "bottom-up"
+    except _TooMany:
+        raise GroundError(_too_many(max_methods)) from None
+
+
+def _too_many(limit: int) -> str:
+    return f"grounding produced more than {limit} methods; the domain is too large to ground"
