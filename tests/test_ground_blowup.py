@@ -8,9 +8,8 @@ from __future__ import annotations
 import time
 
 import hddl
-from hddl.planner.grounding import GroundModel, ground
+from hddl.planner.grounding import GroundError, GroundModel, ground
 from hddl.planner.limits import Limits
-
 from tests.conftest import require_corpora
 
 # Minecraft-Regular's pattern: a task whose parameters the initial network fixes, decomposed
@@ -111,7 +110,7 @@ def test_past_every_budget_the_error_names_the_whole_budget() -> None:
     d, p = hddl.parse_domain(FREE), _free_problem()
     try:
         ground(d, p, bottom_up_limit=50, top_down_limit=500, max_methods=60)
-    except hddl.planner.grounding.GroundError as exc:
+    except GroundError as exc:
         assert "more than 60 methods" in str(exc)
     else:  # pragma: no cover - the assertion's message
         raise AssertionError("no GroundError")

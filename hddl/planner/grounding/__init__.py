@@ -11,9 +11,11 @@ The grounder turns the lifted AST into a :class:`GroundModel` the search works o
   against the static facts (:mod:`.formulas`: equality, negation, ``forall``/``exists``
   expanded, disjunction and implication kept as small formula trees);
 * :mod:`.methods` — methods bottom-up by a join over the ground instances of their subtasks and
-  their positive preconditions, iterated to a fixpoint over the compound tasks (top-down from
-  the initial network when that explodes); the initial network is the single method of an
-  artificial top task; a method precondition becomes a hidden leading primitive;
+  their positive preconditions, iterated to a fixpoint over the compound tasks and cut to
+  what the initial network reaches (top-down from the initial network when that explodes, and
+  bottom-up again with the whole budget when both do; a join stops at its stage's budget);
+  the initial network is the single method of an artificial top task; a method precondition
+  becomes a hidden leading primitive;
 * :mod:`.build` — the ground model with ids, initial state and goal;
 * :mod:`.pruning` — top-down reachability, relaxed reachability of the ground actions and
   bottom-up removal of unrefinable tasks, to a fixpoint.

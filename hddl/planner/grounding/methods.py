@@ -1,6 +1,34 @@
 """Pass 3, methods: lifted methods compiled for joins, their networks' orders, and their
 instantiation bottom-up (from the action instances, to a fixpoint over compound tasks) or,
-when that explodes, top-down (from the initial network's task instances)."""
+when that explodes, top-down (from the initial network's task instances).
+
+The directions are tried in stages, each with a method budget: bottom-up (``bottom_up_limit``),
+then top-down (``top_down_limit``), then bottom-up again with the whole ``max_methods``.  Each
+explodes on its own pattern (measured on IPC 2020): bottom-up on a method whose subtasks share
+no variables, so its join is the cross product of their instances (Minecraft's ``buildhouse``
+over six locations: 80**6 rows) while the initial network fixes every argument; top-down on
+variables that only compound subtasks bind, which it enumerates over their types, level after
+level (Freecell: 2,352 bindings per ``ACHIEVE-CELLSPACE4`` instance) while bottom-up, bound
+by the subtasks' ground instances, stays at 146,000.  A join stops as soon as it has more rows
+than the stage's budget (:class:`~.core.JoinOverflow`), so a stage that fails costs its
+budget, never the cross product it would have built.
+
+Soundness and completeness, for the HTN semantics (a solution is a decomposition of the
+initial network into applicable primitives):
+
+* bottom-up keeps exactly the bindings whose subtasks all have ground instances (actions
+  reachable in the delete relaxation, compound tasks with a method found so far, to the
+  least fixpoint), whose positive static preconditions hold (joined) and whose other static
+  conjuncts do not simplify to false: a method outside is never applicable or never refinable;
+* top-down keeps every binding of a method for a task instance the initial network reaches
+  that agrees with the static and reachable facts and the action subtasks; what it keeps and
+  cannot refine, the pruning's bottom-up pass removes;
+* the bottom-up result is then cut to the methods of task instances reachable from the
+  initial network (:func:`_from_top`): a decomposition applies methods only to instances
+  that the initial network or an applied method's network contains.  The cut is closed: a
+  kept instance keeps all its methods, and their compound subtasks have methods (bottom-up).
+
+So each stage yields the same model after pruning; the stages only change the cost."""
 
 from __future__ import annotations
 
