@@ -205,13 +205,16 @@ class _Grounder:
         relations: dict[str, _Relation],
         bound: Sequence[int] | None = None,
         max_rows: int | None = None,
+        max_visits: int | None = None,
     ) -> list[tuple[int, ...]]:
         """All bindings of the variables (``domains[i]`` the objects variable ``i`` may take)
         under which every literal's tuple is in its relation.  ``bound`` pre-binds variables
         (-1 = free).  Raises :class:`JoinOverflow` as soon as there are more than
         ``max_rows`` bindings (the result is a list: a cross product of billions must stop
-        before it is built, not after)."""
+        before it is built, not after), or once it has looked at more than ``max_visits`` rows
+        of its relations (partial bindings that a later literal rejects cost as much)."""
         cap = max_rows if max_rows is not None else sys.maxsize
+        visits = max_visits if max_visits is not None else sys.maxsize
         n = len(domains)
         binding = list(bound) if bound is not None else [-1] * n
         dom_sets = [frozenset(d) for d in domains]
@@ -269,6 +272,9 @@ class _Grounder:
                 stack.pop()
                 continue
             step()
+            visits -= 1
+            if visits < 0:
+                raise JoinOverflow
             _, _, _, binds, repeats = steps[depth]
             ok = True
             for k, vi in binds:

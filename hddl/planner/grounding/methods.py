@@ -93,6 +93,12 @@ _ACTION_REL = "\x00action:"
 RawMethod = tuple[int, tuple[int, ...], GF]  # (lifted method index, binding, precondition)
 
 
+#: a join of a stage with a budget of ``n`` methods may look at ``VISITS * n`` relation rows
+#: (a method whose subtasks share few variables explores millions of partial bindings that
+#: its last literals reject: Minecraft-Regular's ``build-house-1``, 2.7 million for 140,000)
+VISITS = 8
+
+
 class _TooMany(Exception):
     pass
 
@@ -136,7 +142,9 @@ def _bottom_up(
             tk = key(lm.m.task)
             head_rel = rels[_TASK_REL + tk]
             try:
-                rows = g.join(lm.domains, lm.literals, rels, max_rows=limit)
+                rows = g.join(
+                    lm.domains, lm.literals, rels, max_rows=limit, max_visits=VISITS * limit
+                )
             except JoinOverflow:
                 raise _TooMany from None
             for b in rows:
