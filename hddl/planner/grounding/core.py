@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import sys
 from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
@@ -26,6 +27,10 @@ else:  # the same classes, their methods compiled once for all (see hddl.frozen)
 
 # a term compiled against a variable list: ("v", index) or ("c", object index)
 CTerm = tuple[str, int]
+
+
+class JoinOverflow(Exception):
+    """A join produced more rows than its ``max_rows``."""
 
 
 class _Relation:
@@ -179,10 +184,13 @@ class _Grounder:
         free: list[int],
         free_domains: list[tuple[int, ...]],
         out: list[tuple[int, ...]],
+        max_rows: int,
     ) -> None:
         """A complete binding of the joined variables, times every value of the free ones."""
         if not free:
             out.append(tuple(binding))
+            if len(out) > max_rows:
+                raise JoinOverflow
             return
         step = self.limits.step
         for combo in itertools.product(*free_domains):
@@ -190,6 +198,8 @@ class _Grounder:
             for k, v in zip(free, combo, strict=True):
                 binding[k] = v
             out.append(tuple(binding))
+            if len(out) > max_rows:
+                raise JoinOverflow
         for k in free:
             binding[k] = -1
 
@@ -199,10 +209,17 @@ class _Grounder:
         literals: Sequence[_Literal],
         relations: dict[str, _Relation],
         bound: Sequence[int] | None = None,
+        max_rows: int | None = None,
+        max_visits: int | None = None,
     ) -> list[tuple[int, ...]]:
         """All bindings of the variables (``domains[i]`` the objects variable ``i`` may take)
         under which every literal's tuple is in its relation.  ``bound`` pre-binds variables
-        (-1 = free)."""
+        (-1 = free).  Raises :class:`JoinOverflow` as soon as there are more than
+        ``max_rows`` bindings (the result is a list: a cross product of billions must stop
+        before it is built, not after), or once it has looked at more than ``max_visits`` rows
+        of its relations (partial bindings that a later literal rejects cost as much)."""
+        cap = max_rows if max_rows is not None else sys.maxsize
+        visits = max_visits if max_visits is not None else sys.maxsize
         n = len(domains)
         binding = list(bound) if bound is not None else [-1] * n
         dom_sets = [frozenset(d) for d in domains]
@@ -241,7 +258,7 @@ class _Grounder:
         free_domains = [domains[k] for k in free]
 
         if not steps:
-            self._emit(binding, free, free_domains, out)
+            self._emit(binding, free, free_domains, out, cap)
             return out
         # depth-first over the steps on an explicit stack of row iterators (a method with
         # thousands of subtasks joins thousands of literals)
@@ -260,6 +277,9 @@ class _Grounder:
                 stack.pop()
                 continue
             step()
+            visits -= 1
+            if visits < 0:
+                raise JoinOverflow
             _, _, _, binds, repeats = steps[depth]
             ok = True
             for k, vi in binds:
@@ -276,7 +296,7 @@ class _Grounder:
             if not ok:
                 continue
             if depth + 1 == last:
-                self._emit(binding, free, free_domains, out)
+                self._emit(binding, free, free_domains, out, cap)
             else:
                 stack.append(rows(depth + 1))
         del rows

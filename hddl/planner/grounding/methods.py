@@ -1,6 +1,34 @@
 """Pass 3, methods: lifted methods compiled for joins, their networks' orders, and their
 instantiation bottom-up (from the action instances, to a fixpoint over compound tasks) or,
-when that explodes, top-down (from the initial network's task instances)."""
+when that explodes, top-down (from the initial network's task instances).
+
+The directions are tried in stages, each with a method budget: bottom-up (``bottom_up_limit``),
+then top-down (``top_down_limit``), then bottom-up again with the whole ``max_methods``.  Each
+explodes on its own pattern (measured on IPC 2020): bottom-up on a method whose subtasks share
+no variables, so its join is the cross product of their instances (Minecraft's ``buildhouse``
+over six locations: 80**6 rows) while the initial network fixes every argument; top-down on
+variables that only compound subtasks bind, which it enumerates over their types, level after
+level (Freecell: 2,352 bindings per ``ACHIEVE-CELLSPACE4`` instance) while bottom-up, bound
+by the subtasks' ground instances, stays at 146,000.  A join stops as soon as it has more rows
+than the stage's budget (:class:`~.core.JoinOverflow`), so a stage that fails costs its
+budget, never the cross product it would have built.
+
+Soundness and completeness, for the HTN semantics (a solution is a decomposition of the
+initial network into applicable primitives):
+
+* bottom-up keeps exactly the bindings whose subtasks all have ground instances (actions
+  reachable in the delete relaxation, compound tasks with a method found so far, to the
+  least fixpoint), whose positive static preconditions hold (joined) and whose other static
+  conjuncts do not simplify to false: a method outside is never applicable or never refinable;
+* top-down keeps every binding of a method for a task instance the initial network reaches
+  that agrees with the static and reachable facts and the action subtasks; what it keeps and
+  cannot refine, the pruning's bottom-up pass removes;
+* the bottom-up result is then cut to the methods of task instances reachable from the
+  initial network (:func:`_from_top`): a decomposition applies methods only to instances
+  that the initial network or an applied method's network contains.  The cut is closed: a
+  kept instance keeps all its methods, and their compound subtasks have methods (bottom-up).
+
+So each stage yields the same model after pruning; the stages only change the cost."""
 
 from __future__ import annotations
 
@@ -10,7 +38,7 @@ from typing import TYPE_CHECKING
 from ... import ast
 from ...ast import key
 from ..limits import Limits
-from .core import CTerm, _Grounder, _Literal, _Relation
+from .core import CTerm, JoinOverflow, _Grounder, _Literal, _Relation
 from .formulas import _formula_vars, _Instantiator, _positive_atoms
 from .model import GF, TOP_NAME, GroundError
 
@@ -70,6 +98,12 @@ _ACTION_REL = "\x00action:"
 RawMethod = tuple[int, tuple[int, ...], GF]  # (lifted method index, binding, precondition)
 
 
+#: a join of a stage with a budget of ``n`` methods may look at ``VISITS * n`` relation rows
+#: (a method whose subtasks share few variables explores millions of partial bindings that
+#: its last literals reject: Minecraft-Regular's ``build-house-1``, 2.7 million for 140,000)
+VISITS = 8
+
+
 class _TooMany(Exception):
     pass
 
@@ -112,7 +146,13 @@ def _bottom_up(
             pre_fn, cons_fn = lm.pre, lm.cons
             tk = key(lm.m.task)
             head_rel = rels[_TASK_REL + tk]
-            for b in g.join(lm.domains, lm.literals, rels):
+            try:
+                rows = g.join(
+                    lm.domains, lm.literals, rels, max_rows=limit, max_visits=VISITS * limit
+                )
+            except JoinOverflow:
+                raise _TooMany from None
+            for b in rows:
                 if b in seen:
                     continue
                 seen.add(b)
@@ -130,10 +170,51 @@ def _bottom_up(
         changed_tasks = new_tasks
     top_li = len(lms) - 1
     top = lms[top_li]
-    for b in g.join(top.domains, top.literals, rels):
+    try:
+        rows = g.join(top.domains, top.literals, rels, max_rows=limit)
+    except JoinOverflow:
+        raise _TooMany from None
+    for b in rows:
         if top.cons is None or not top.cons(b):
             raw.append((top_li, b, True))
-    return raw
+    return _from_top(g, lms, raw)
+
+
+def _from_top(g: _Grounder, lms: list[_LM], raw: list[RawMethod]) -> list[RawMethod]:
+    """The bottom-up methods that decompose a task instance reachable from the initial
+    network, in their original order.  Sound: a decomposition only ever applies methods to
+    task instances that the initial network or an applied method's network contains, so a
+    method of an unreachable instance is in no decomposition.  Done on the raw tuples, before
+    the model is built, so a bottom-up pass that reaches far more than the initial network
+    needs (every instance of a recursive task over every argument) costs no ground objects."""
+    top_li = len(lms) - 1
+    by_head: dict[tuple[str, tuple[int, ...]], list[int]] = {}
+    todo: list[int] = []
+    for ri, (li, b, _) in enumerate(raw):
+        g.limits.step()
+        if li == top_li:
+            todo.append(ri)
+        else:
+            lm = lms[li]
+            by_head.setdefault((key(lm.m.task), _row(lm.head, b)), []).append(ri)
+    keep = [False] * len(raw)
+    for ri in todo:
+        keep[ri] = True
+    seen: set[tuple[str, tuple[int, ...]]] = set()
+    while todo:
+        li, b, _ = raw[todo.pop()]
+        for k, terms in lms[li].sub_terms:
+            g.limits.step()
+            if k not in g.tasks:
+                continue
+            inst = (k, _row(terms, b))
+            if inst in seen:
+                continue
+            seen.add(inst)
+            for ri in by_head.get(inst, ()):
+                keep[ri] = True
+                todo.append(ri)
+    return [r for r, k in zip(raw, keep, strict=True) if k]
 
 
 def _top_down(
@@ -154,9 +235,7 @@ def _top_down(
     def emit(li: int, b: tuple[int, ...], pre_gf: GF) -> None:
         raw.append((li, b, pre_gf))
         if len(raw) > limit:
-            raise GroundError(
-                f"grounding produced more than {limit} methods; the domain is too large to ground"
-            )
+            raise _TooMany
         for k, terms in lms[li].sub_terms:
             if k in g.tasks:
                 inst = (k, _row(terms, b))
@@ -166,7 +245,11 @@ def _top_down(
 
     top_li = len(lms) - 1
     top = lms[top_li]
-    for b in g.join(top.domains, local[top_li], rels):
+    try:
+        rows = g.join(top.domains, local[top_li], rels, max_rows=limit)
+    except JoinOverflow:
+        raise _TooMany from None
+    for b in rows:
         if top.cons is None or not top.cons(b):
             emit(top_li, b, True)
     while todo:
@@ -184,7 +267,11 @@ def _top_down(
                     ok = ok and bound[t[1]] == v
             if not ok:
                 continue
-            for b in g.join(lm.domains, local[li], rels, bound):
+            try:
+                rows = g.join(lm.domains, local[li], rels, bound, max_rows=limit - len(raw))
+            except JoinOverflow:
+                raise _TooMany from None
+            for b in rows:
                 g.limits.step()
                 pre_gf = lm.pre(b)
                 if pre_gf is False or (lm.cons is not None and lm.cons(b)):
@@ -311,8 +398,15 @@ def ground_methods(
     action_relations: dict[str, _Relation],
     max_methods: int,
     bottom_up_limit: int,
+    top_down_limit: int,
 ) -> tuple[list[RawMethod], str]:
-    """The raw method instances, bottom-up or (beyond ``bottom_up_limit``) top-down, and which."""
+    """The raw method instances and the direction that produced them: bottom-up up to
+    ``bottom_up_limit`` methods; beyond, top-down up to ``top_down_limit``; beyond that too,
+    bottom-up again up to ``max_methods``.  Either direction alone is complete (what the other
+    would exclude, the pruning removes), so the order only decides the cost: a bottom-up pass
+    explodes where a task has many parameters of which the initial network fixes most (a
+    cross product of independent subtask instances), a top-down pass where methods have
+    variables that only compound subtasks bind (enumerated over their types)."""
     rels: dict[str, _Relation] = dict(facts)
     rels.update({_ACTION_REL + k: rel for k, rel in action_relations.items()})
     for k in g.tasks:
@@ -320,4 +414,19 @@ def ground_methods(
     try:
         return _bottom_up(g, lms, rels, min(max_methods, bottom_up_limit)), "bottom-up"
     except _TooMany:
-        return _top_down(g, lms, rels, max_methods), "top-down"
+        pass
+    try:
+        return _top_down(g, lms, rels, min(max_methods, top_down_limit)), "top-down"
+    except _TooMany:
+        if top_down_limit >= max_methods:
+            raise GroundError(_too_many(max_methods)) from None
+    for k in g.tasks:  # the first bottom-up pass filled them
+        rels[_TASK_REL + k] = _Relation()
+    try:
+        return _bottom_up(g, lms, rels, max_methods), "bottom-up"
+    except _TooMany:
+        raise GroundError(_too_many(max_methods)) from None
+
+
+def _too_many(limit: int) -> str:
+    return f"grounding produced more than {limit} methods; the domain is too large to ground"
