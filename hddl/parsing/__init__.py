@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import errno
 import os
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Literal
 
 from .. import ast as A
 from ..diagnostics import ParseError, Severity
+from ..runtime import Budget, under_limits
 from ..source import Source
 from .core import Parsed, grammar_text, lark_parser, parse_source
 from .extract import extract
@@ -74,7 +76,11 @@ def to_source(source: TextOrPath | Source, filename: str | None = None) -> Sourc
 
 
 def load(
-    source: TextOrPath | Source, *, kind: Kind | None = None, filename: str | None = None
+    source: TextOrPath | Source,
+    *,
+    kind: Kind | None = None,
+    filename: str | None = None,
+    limits: Budget | None = None,
 ) -> Parsed:
     """Parse a domain, problem or task file and return the node with every diagnostic.
 
@@ -82,12 +88,18 @@ def load(
     nothing could), ``Parsed.report`` holds all diagnostics with the source for snippets.
     I/O errors (a missing file given as a path) propagate as ``OSError``.
 
+    ``limits`` (a :class:`hddl.planner.limits.Limits`: deadline, memory budget) bounds the
+    reading and the parsing: every loop of the parser reports to it
+    (:mod:`hddl.parsing.limits`), and a limit that is hit raises
+    :class:`hddl.planner.limits.Stop` with its ``outcome`` (``"timeout"``, ``"memout"``).
+
     >>> r = load("(define (tasks t) (:task go :parameter (?x)))")
     >>> [d.code for d in r.report], r.node.tasks[0].parameters
     (['H006'], (?x,))
     """
-    src = to_source(source, filename)
-    return parse_source(src, kind)
+    with nullcontext() if limits is None else under_limits(limits):
+        src = to_source(source, filename)
+        return parse_source(src, kind)
 
 
 def _node(parsed: Parsed) -> A.Domain | A.Problem | A.TaskAnnotations:
@@ -99,39 +111,47 @@ def _node(parsed: Parsed) -> A.Domain | A.Problem | A.TaskAnnotations:
 
 
 def parse(
-    source: TextOrPath | Source, *, filename: str | None = None
+    source: TextOrPath | Source, *, filename: str | None = None, limits: Budget | None = None
 ) -> A.Domain | A.Problem | A.TaskAnnotations:
-    """Parse a domain, a problem or an annotated task file (told apart by ``(define (KIND``).
+    """Parse a domain, a problem or an annotated task file (told apart by ``(define (KIND``);
+    ``limits`` as for :func:`load`.
 
     >>> parse("(define (problem p) (:domain d) (:init (on a b)))").init
     ((on a b),)
     """
-    return _node(load(source, filename=filename))
+    return _node(load(source, filename=filename, limits=limits))
 
 
-def parse_domain(source: TextOrPath | Source, *, filename: str | None = None) -> A.Domain:
-    """Parse an HDDL or PDDL domain; :class:`hddl.ParseError` when it has syntax errors.
+def parse_domain(
+    source: TextOrPath | Source, *, filename: str | None = None, limits: Budget | None = None
+) -> A.Domain:
+    """Parse an HDDL or PDDL domain; :class:`hddl.ParseError` when it has syntax errors;
+    ``limits`` as for :func:`load` (:class:`hddl.planner.limits.Stop` when one is hit).
 
     >>> parse_domain("(define (domain d) (:types block))").types[0].name
     'block'
     """
-    node = _node(load(source, kind="domain", filename=filename))
+    node = _node(load(source, kind="domain", filename=filename, limits=limits))
     assert isinstance(node, A.Domain)
     return node
 
 
-def parse_problem(source: TextOrPath | Source, *, filename: str | None = None) -> A.Problem:
+def parse_problem(
+    source: TextOrPath | Source, *, filename: str | None = None, limits: Budget | None = None
+) -> A.Problem:
     """Parse an HDDL or PDDL problem.
 
     >>> parse_problem("(define (problem p) (:domain d) (:objects a b - block))").objects[1]
     b - block
     """
-    node = _node(load(source, kind="problem", filename=filename))
+    node = _node(load(source, kind="problem", filename=filename, limits=limits))
     assert isinstance(node, A.Problem)
     return node
 
 
-def parse_tasks(source: TextOrPath | Source, *, filename: str | None = None) -> A.TaskAnnotations:
+def parse_tasks(
+    source: TextOrPath | Source, *, filename: str | None = None, limits: Budget | None = None
+) -> A.TaskAnnotations:
     """Parse an HTN-Maker annotated task file ``(define (tasks NAME) (:task ...) ...)``.
 
     Recoverable slips (``:parameter``) are warnings: the recovered node is returned; use
@@ -140,6 +160,6 @@ def parse_tasks(source: TextOrPath | Source, *, filename: str | None = None) -> 
     >>> parse_tasks("(define (tasks t) (:task go :parameters (?x) :effect (at ?x)))").tasks[0].effect
     (at ?x)
     """
-    node = _node(load(source, kind="tasks", filename=filename))
+    node = _node(load(source, kind="tasks", filename=filename, limits=limits))
     assert isinstance(node, A.TaskAnnotations)
     return node

@@ -34,6 +34,7 @@ from ..source import UNSAFE, Source, Span, printable
 from . import fast
 from .driver import NoParse, driver_for
 from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
+from .limits import EVERY, Stop, budget
 from .recovery import recover_declaration
 from .transform import Builder, Section
 
@@ -641,6 +642,7 @@ class _Reader:
         #: index of a ')' that closed (define ...) with top-level forms after it
         early_close: int | None = None
         eof_reported = False
+        limits = budget()
         while i < n:
             v = values[i]
             if v == ")":
@@ -676,6 +678,8 @@ class _Reader:
                 i += 1
                 continue
             j, close, stop_reason, deep = self.scan_form(i, top)
+            if limits is not None:
+                limits.work(j - i)
             if deep >= 0:
                 self.too_deep.add(i)
                 self.add(
@@ -763,7 +767,13 @@ class _Reader:
         depth = 0
         deep = -1
         j = i
+        limits = budget()
+        due = n if limits is None else j + EVERY
         while j < n:
+            if j >= due:  # a form left open or nested too deep: read token by token
+                assert limits is not None
+                limits.work(EVERY)
+                due = j + EVERY
             w = values[j]
             if w == "(":
                 if depth and j + 1 < n and values[j + 1].lower() in _ALL_TOP and values[j + 1][:1] == ":":
@@ -921,6 +931,8 @@ def example_label(e: UnexpectedToken, start: str) -> str | None:
 
     try:
         label = e.match_examples(parse_example, examples, token_type_match_fallback=True)
+    except Stop:
+        raise  # a limit of the run
     except Exception:  # pragma: no cover - a broken example must not hide the real error
         label = None
     _EXAMPLE_CACHE[key] = label
@@ -936,6 +948,8 @@ def _accepts(e: UnexpectedToken) -> set[str]:
             got = {t for t in ip.accepts() if t != "$END"}
             if got:
                 return got
+        except Stop:
+            raise  # a limit of the run
         except Exception:  # pragma: no cover - fall back to the table's view
             pass
     return set(e.expected)
@@ -1147,7 +1161,10 @@ def _character_errors(source: Source, tokens: Tokens) -> list[Diagnostic]:
     starts, values = tokens.starts, tokens.values
     out: list[Diagnostic] = []
     flagged: set[int] = set()
-    for m in _NAME_UNSAFE.finditer(text):
+    limits = budget()
+    for c, m in enumerate(_NAME_UNSAFE.finditer(text), 1):
+        if limits is not None and not c % EVERY:
+            limits.work(EVERY)
         k = bisect_left(starts, m.start() + 1) - 1
         if k < 0 or k in flagged or not (starts[k] <= m.start() < starts[k] + len(values[k])):
             continue  # in a comment or between words (snippets show it escaped)

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 from lark.parsers.lalr_analysis import Shift
 
 from .lexer import Block, Tok
+from .limits import EVERY, budget
 
 if TYPE_CHECKING:  # pragma: no cover
     from lark import Lark
@@ -241,56 +242,69 @@ class Driver:
         lpar = self.lpar_id
         flat = self._flat
         k = lo - 1
-        while k < hi - 1:
-            k += 1
-            v = vals[k]
-            tid = word_get(v)
-            if tid is None:
-                tid = word_id(v)
-            row = act[state]
-            if tid not in fixed and tid not in row:
-                # the lexer's rule: adapt where the base type is not accepted in this state
-                block.index = k
-                name = self.lexer.adapt(names.get(tid, ""), v, k, self.states[state], block)
-                tid = self.ids.get(name, -1)
-                tok = Tok(name, v, starts[k], starts[k] + len(v))
-            else:
-                tok = Tok(names[tid], v, starts[k], starts[k] + len(v))
-            while True:
-                code = row.get(tid)
-                if code is None:
-                    raise NoParse(k, sstack)
-                if code >= 0:
-                    if tid == lpar:
-                        got = flat(state, k, hi, vals, starts)
-                        if got is not None:
-                            # a whole flat `(name args ...)` read at once (see _flat)
-                            value, state, k = got
-                            push_s(state)
-                            push_v(value)
-                            break
-                    push_s(code)
-                    push_v(tok)
-                    state = code
-                    break
-                size, cb, nt = rules[~code]
-                if cb is None:  # a one-child rule that passes its child up (`?rule`, `!x`)
-                    del sstack[-1]
+        last = hi - 1
+        # with limits in force the tokens are read in slabs of EVERY, each reported (see
+        # hddl.parsing.limits); without, in one slab: no per-token cost either way
+        limits = budget()
+        slab = last if limits is None else min(last, k + EVERY)
+        while True:
+            mark = k
+            while k < slab:
+                k += 1
+                v = vals[k]
+                tid = word_get(v)
+                if tid is None:
+                    tid = word_id(v)
+                row = act[state]
+                if tid not in fixed and tid not in row:
+                    # the lexer's rule: adapt where the base type is not accepted in this state
+                    block.index = k
+                    name = self.lexer.adapt(names.get(tid, ""), v, k, self.states[state], block)
+                    tid = self.ids.get(name, -1)
+                    tok = Tok(name, v, starts[k], starts[k] + len(v))
+                else:
+                    tok = Tok(names[tid], v, starts[k], starts[k] + len(v))
+                while True:
+                    code = row.get(tid)
+                    if code is None:
+                        raise NoParse(k, sstack)
+                    if code >= 0:
+                        if tid == lpar:
+                            got = flat(state, k, hi, vals, starts)
+                            if got is not None:
+                                # a whole flat `(name args ...)` read at once (see _flat)
+                                value, state, k = got
+                                push_s(state)
+                                push_v(value)
+                                break
+                        push_s(code)
+                        push_v(tok)
+                        state = code
+                        break
+                    size, cb, nt = rules[~code]
+                    if cb is None:  # a one-child rule that passes its child up (`?rule`, `!x`)
+                        del sstack[-1]
+                        state = act[sstack[-1]][nt]
+                        push_s(state)
+                        row = act[state]
+                        continue
+                    if size:
+                        children = vstack[-size:]
+                        del vstack[-size:]
+                        del sstack[-size:]
+                    else:
+                        children = []
+                    value = cb(children)
                     state = act[sstack[-1]][nt]
                     push_s(state)
+                    push_v(value)
                     row = act[state]
-                    continue
-                if size:
-                    children = vstack[-size:]
-                    del vstack[-size:]
-                    del sstack[-size:]
-                else:
-                    children = []
-                value = cb(children)
-                state = act[sstack[-1]][nt]
-                push_s(state)
-                push_v(value)
-                row = act[state]
+            if limits is None:
+                break
+            limits.work(k - mark)
+            if k >= last:
+                break
+            slab = min(last, k + EVERY)
         block.index = hi
         at = block.close_at
         rpar = self.rpar_id

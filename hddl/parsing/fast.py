@@ -16,6 +16,7 @@ from bisect import bisect_right
 from typing import TYPE_CHECKING, Any
 
 from ..source import Span
+from .limits import EVERY, budget
 from .transform import _SET, Section, _Atom, _Const, _make_spanner, _new, _Parameter, _Var, new_span
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -68,7 +69,15 @@ def _init(reader: _Reader, i: int, j: int) -> Section | None:
     atoms: list[Any] = []
     k = i + 2
     end = j - 1
+    # with limits in force, the tokens read are reported every EVERY (one compare per atom)
+    limits = budget()
+    mark = k
+    due = _INF if limits is None else k + EVERY
     while k < end:
+        if k >= due:
+            assert limits is not None
+            limits.work(k - mark)
+            mark, due = k, k + EVERY
         if values[k] != "(":
             return None
         p = values[k + 1] if k + 1 < end else ")"
@@ -116,6 +125,8 @@ def _init(reader: _Reader, i: int, j: int) -> Section | None:
         e = starts[m] + 1
         atoms.append(Atom(p, tuple(args), new_span(path, l0, c0, li, e - base + 1, s0, e)))
         k = m + 1
+    if limits is not None:
+        limits.work(k - mark)
     span = _make_spanner(reader.source)
     s0 = starts[i]
     kw = starts[i + 1]
@@ -140,7 +151,14 @@ def _objects(reader: _Reader, i: int, j: int) -> Section | None:
     pending: list[int] = []
     k = i + 2
     end = j - 1
+    limits = budget()
+    mark = k
+    due = _INF if limits is None else k + EVERY
     while k < end:
+        if k >= due:
+            assert limits is not None
+            limits.work(k - mark)
+            mark, due = k, k + EVERY
         v = values[k]
         t = cache.get(v) or base(v)
         if t in nameish:
@@ -159,6 +177,8 @@ def _objects(reader: _Reader, i: int, j: int) -> Section | None:
             k += 2
         else:
             return None
+    if limits is not None:
+        limits.work(k - mark)
     for q in pending:
         s = starts[q]
         out.append(Parameter(values[q], None, span(s, s + len(values[q]))))

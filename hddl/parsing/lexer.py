@@ -23,6 +23,8 @@ from typing import Any, cast
 
 from lark.lexer import Lexer, LexerState
 
+from .limits import EVERY, TEXT_CHUNK, Budget, budget, counted
+
 __all__ = ["TOKEN_RE", "Block", "Tok", "TokenLexer", "Tokens", "tokenize"]
 
 #: a '-' glued to the word after it (``?x -Type``) and a '=' glued to a variable (``(=?x ?y)``)
@@ -81,16 +83,22 @@ def tokenize(text: str) -> Tokens:
     The per-token work runs in C: one ``findall`` of "whitespace + token" pieces, their end
     offsets by ``accumulate``, the tokens by ``str.lstrip``.
     """
-    pieces = _PIECE_RE.findall(text)
-    ends = list(accumulate(map(len, pieces)))
-    values = list(map(str.lstrip, pieces, repeat(_SPACE)))
-    starts = list(map(sub, ends, map(len, values)))
+    limits = budget()
+    if limits is None or len(text) <= TEXT_CHUNK:
+        pieces = _PIECE_RE.findall(text)
+        ends = list(accumulate(map(len, pieces)))
+        values = list(map(str.lstrip, pieces, repeat(_SPACE)))
+        starts = list(map(sub, ends, map(len, values)))
+    else:
+        values, starts = _chunked(text, limits)
     comments: list[tuple[int, str]] = []
     if ";" in text:
         keep_v: list[str] = []
         keep_s: list[int] = []
         last = 0
-        for m in _COMMENT_RE.finditer(text):
+        for c, m in enumerate(_COMMENT_RE.finditer(text), 1):
+            if limits is not None and not c % EVERY:
+                limits.work(EVERY)
             k = bisect_left(starts, m.start(), last)
             if k < len(starts) and starts[k] == m.start():
                 keep_v.extend(values[last:k])
@@ -104,6 +112,43 @@ def tokenize(text: str) -> Tokens:
     # whitespace after the last token is matched by no piece; a lone trailing piece of pure
     # whitespace cannot occur (every piece ends with a token)
     return Tokens(values, starts, comments)
+
+
+#: where a chunk of the text may end: a character that ends any word (a ";" starts a comment)
+_DELIMITER = re.compile(r"[\s();\ufeff]")
+
+
+def _chunked(text: str, limits: Budget) -> tuple[list[str], list[int]]:
+    """The tokens of ``text`` (values, starts) as :func:`tokenize` finds them, split a chunk
+    of about :data:`TEXT_CHUNK` characters at a time, each reported to ``limits``.
+
+    A chunk ends before a delimiter (whitespace or a parenthesis: no token spans one, and the
+    lookaheads of :data:`_GLUED` see one there either way), or at the end of its line when a
+    ``;`` before it on that line opened a comment (a comment ends at the newline only)."""
+    values: list[str] = []
+    starts: list[int] = []
+    n = len(text)
+    a = 0
+    while a < n:
+        b = a + TEXT_CHUNK
+        line = text.rfind("\n", a, b) + 1 or a  # a is never inside a comment
+        if b >= n:
+            b = n
+        elif text.find(";", line, b) >= 0:
+            nl = text.find("\n", b)
+            b = n if nl < 0 else nl
+        else:
+            m = _DELIMITER.search(text, b)
+            b = n if m is None else m.start()
+        pieces = _PIECE_RE.findall(text, a, b)
+        ends = list(accumulate(map(len, pieces), initial=a))
+        del ends[0]
+        vals = list(map(str.lstrip, pieces, repeat(_SPACE)))
+        values += vals
+        starts += map(sub, ends, map(len, vals))
+        limits.work(len(vals))
+        a = b
+    return values, starts
 
 
 @dataclass(slots=True)
@@ -160,6 +205,11 @@ class TokenLexer(Lexer):
         return t
 
     def lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Any]:
+        limits = budget()
+        tokens = self._lex(lexer_state, parser_state)
+        return tokens if limits is None else counted(tokens, limits)
+
+    def _lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Any]:
         block = cast(Block, lexer_state.text)
         toks = block.tokens
         lo, hi = block.lo, block.hi

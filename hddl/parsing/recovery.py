@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Any
 from .. import codes
 from .driver import NoParse, driver_for
 from .lexer import Block, Tokens
+from .limits import Stop, budget
 
 if TYPE_CHECKING:  # pragma: no cover
     from .core import _Reader
@@ -142,6 +143,8 @@ def _report_next(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> None:
         del r.diagnostics[mark:]
         r.syntax_error(e, Block(r.tokens, i, j, a.close, close_at), rule, context)
         return
+    except Stop:
+        raise  # a limit of the run: not a parse failure
     except Exception:  # pragma: no cover - the driver stopped here, so Lark's does too
         del r.diagnostics[mark:]
         return
@@ -257,14 +260,21 @@ def _parse(r: _Reader, i: int, j: int, rule: str, a: _Attempt) -> tuple[Any, int
     close_at = starts[j - 1] + len(v[j - 1])
     mark = len(r.diagnostics)
     r.builder.context = r.form_context(i)
+    limits = budget()
     try:
         driver = driver_for(r.lark)
         return driver.parse(Block(sub, 0, len(sub.values), a.close, close_at), rule), -1, set()
     except NoParse as e:
         del r.diagnostics[mark:]
+        if limits is not None:  # a parse that stops is not reported by the driver: one repair
+            limits.work(int(e.args[0]) + 1)
         return None, int(e.args[0]), driver.expected(e.args[1])
+    except Stop:
+        raise  # a limit of the run: not a repair that failed
     except Exception:  # a callback that cannot take what a repair produced: not this repair
         del r.diagnostics[mark:]
+        if limits is not None:
+            limits.work(len(sub.values))
         return None, -2, set()
 
 

@@ -21,7 +21,7 @@ from ..ast import Decomposition, Domain, Plan, PlanStep, Problem
 from ..diagnostics import ParseError
 from ..runtime import paused_gc
 from .grounding import GroundModel, ground
-from .limits import INF, Limits
+from .limits import INF, Limits, Stop
 from .result import (
     GROUNDING_FAILURES,
     Insertion,
@@ -39,13 +39,39 @@ __all__ = ["Insertion", "PlanResult", "PlanStats", "PlanStatus", "build_plan", "
 SEARCHES = ("auto", "dfs", "gbfs", "tabled", "orbit")
 
 
-def _load(obj: Domain | Problem | str | Path, kind: str) -> Domain | Problem:
-    """The AST of ``obj``: a node as is, else parsed from text or a path."""
+def _load(obj: Domain | Problem | str | Path, kind: str, limits: Limits) -> Domain | Problem:
+    """The AST of ``obj``: a node as is, else read and parsed from text or a path within
+    ``limits`` (:class:`Stop` when one is hit)."""
     if isinstance(obj, (Domain, Problem)):
         return obj
     from ..parsing import parse_domain, parse_problem
 
-    return parse_domain(obj) if kind == "domain" else parse_problem(obj)
+    if kind == "domain":
+        return parse_domain(obj, limits=limits)
+    return parse_problem(obj, limits=limits)
+
+
+def load_within(
+    domain: Domain | str | Path, problem: Problem | str | Path, limits: Limits
+) -> tuple[Domain, Problem] | str:
+    """The domain and problem of a run, parsed within its ``limits``: the nodes, or the outcome
+    (``timeout``, ``memout``) of the limit hit while reading or parsing them (the parser
+    reports its work every few thousand tokens; see :mod:`hddl.parsing.limits`).  Bad input
+    raises :class:`~hddl.ParseError` or ``OSError``."""
+    try:
+        d = _load(domain, "domain", limits)
+        p = _load(problem, "problem", limits)
+    except Stop as stop:
+        return stop.outcome
+    except MemoryError:
+        return "memout"
+    assert isinstance(d, Domain) and isinstance(p, Problem)
+    if not (isinstance(domain, Domain) and isinstance(problem, Problem)):
+        # the end of the phase: a limit hit by the last few thousand tokens is parsing's too
+        stopped = limits.stopped()
+        if stopped is not None:
+            return stopped
+    return d, p
 
 
 def plan(
@@ -118,16 +144,12 @@ def _plan(
     deadline = INF if timeout is None else t0 + max(0.0, float(timeout))
     limits = Limits(deadline, memory_mb, max_nodes)
     try:
-        d = _load(domain, "domain")
-        p = _load(problem, "problem")
+        loaded = load_within(domain, problem, limits)
     except (ParseError, OSError) as exc:
         return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
-    assert isinstance(d, Domain) and isinstance(p, Problem)
-    # the parser is not interrupted: whether parsing used up the limits is seen when it returns
-    parsed = not (isinstance(domain, Domain) and isinstance(problem, Problem))
-    stopped = limits.stopped() if parsed else None
-    if stopped is not None:
-        return parsing_stopped(stopped, stats, t0, memory_mb)
+    if isinstance(loaded, str):
+        return parsing_stopped(loaded, stats, t0, memory_mb)
+    d, p = loaded
     try:
         model = ground(d, p, limits=limits)
     except GROUNDING_FAILURES as exc:

@@ -71,14 +71,6 @@ __all__ = ["plan_with_insertion"]
 DEAD = 1e9
 
 
-def _load(obj: Domain | Problem | str | Path, kind: str) -> Domain | Problem:
-    if isinstance(obj, (Domain, Problem)):
-        return obj
-    from ..parsing import parse_domain, parse_problem
-
-    return parse_domain(obj) if kind == "domain" else parse_problem(obj)
-
-
 def plan_with_insertion(
     domain: Domain | str | Path,
     problem: Problem | str | Path,
@@ -109,16 +101,15 @@ def plan_with_insertion(
         return PlanResult(PlanStatus.ERROR, message="max_insertions must be 0 or more", stats=stats)
     deadline = INF if timeout is None else t0 + max(0.0, float(timeout))
     limits = Limits(deadline, memory_mb)
+    from . import load_within
+
     try:
-        d = _load(domain, "domain")
-        p = _load(problem, "problem")
+        loaded = load_within(domain, problem, limits)
     except (ParseError, OSError) as exc:
         return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
-    assert isinstance(d, Domain) and isinstance(p, Problem)
-    parsed = not (isinstance(domain, Domain) and isinstance(problem, Problem))
-    stopped = limits.stopped() if parsed else None
-    if stopped is not None:
-        return parsing_stopped(stopped, stats, t0, memory_mb)
+    if isinstance(loaded, str):
+        return parsing_stopped(loaded, stats, t0, memory_mb)
+    d, p = loaded
     try:
         grounded = ground_with_all_actions(d, p, limits=limits)
     except GROUNDING_FAILURES as exc:

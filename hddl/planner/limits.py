@@ -3,7 +3,10 @@
 The grounder and the searches call :meth:`Limits.step` (or :meth:`Limits.tick` for a search
 expansion) inside every loop that can run long; every 256 steps it reads the clock, and the
 process's resident memory every 1,024 grounding steps or 256 search expansions — every 16 once
-three quarters of the memory budget are used.  A limit that is hit raises :class:`Stop` with
+three quarters of the memory budget are used.  The stages that are not handed the ``Limits``
+(the parser, the goal-problem builder) get it through :func:`hddl.runtime.under_limits` and
+report their work in tokens or items to :meth:`Limits.work`: the clock and the memory every
+4,096 units (every 256 near the memory budget).  A limit that is hit raises :class:`Stop` with
 the outcome (``timeout``, ``memout``, ``node-limit``), so a phase never outlives the limit by
 more than 256 steps of its innermost loop (16 near the memory budget).
 
@@ -33,6 +36,8 @@ import os
 import sys
 import time
 
+from ..runtime import Stop
+
 __all__ = ["INF", "Limits", "Stop", "resident_mb"]
 
 INF = float("inf")
@@ -44,6 +49,10 @@ MEMORY_MASK = 0x3FF
 #: :data:`NEAR` of its memory budget, so the last stretch before the budget is short
 NEAR_MASK = 0xF
 NEAR = 0.75
+#: parsing reads the clock and the memory every this many units of work (tokens) ...
+WORK_EVERY = 4_096
+#: ... and every this many near the memory budget
+WORK_NEAR = 256
 
 try:
     _PAGE_MB = os.sysconf("SC_PAGE_SIZE") / (1024.0 * 1024.0)
@@ -88,14 +97,6 @@ def resident_mb() -> float:
     return now if now is not None else _peak_rss_mb()
 
 
-class Stop(Exception):
-    """A limit was hit; ``outcome`` says which (``timeout``, ``memout``, ``node-limit``)."""
-
-    def __init__(self, outcome: str) -> None:
-        super().__init__(outcome)
-        self.outcome = outcome
-
-
 class Limits:
     """Deadline (a ``time.monotonic()`` value, ``INF`` for none), memory budget in MiB (what
     the run may add to the resident memory in use when the ``Limits`` is made) and node budget
@@ -111,8 +112,8 @@ class Limits:
     >>> lim.check_memory()  # far below the budget: no Stop
     """
 
-    __slots__ = ("_mask", "_near", "deadline", "expanded", "generated", "max_nodes",
-                 "memory_base", "memory_mb", "steps")
+    __slots__ = ("_due", "_mask", "_near", "deadline", "expanded", "generated", "max_nodes",
+                 "memory_base", "memory_mb", "steps", "work_done")
 
     def __init__(
         self, deadline: float = INF, memory_mb: float | None = None, max_nodes: int | None = None
@@ -130,6 +131,9 @@ class Limits:
         # memory budget
         self._mask = CLOCK_MASK
         self._near = False
+        #: units of work reported by the parser and the goal-problem builder (:meth:`work`)
+        self.work_done = 0
+        self._due = WORK_EVERY
 
     @property
     def by_work(self) -> bool:
@@ -157,8 +161,8 @@ class Limits:
 
     def stopped(self) -> str | None:
         """The outcome (``timeout``, ``memout``) if the deadline has passed or the memory
-        budget is used up, else None: for a phase that cannot be interrupted (parsing), asked
-        when it returns."""
+        budget is used up, else None: asked at the end of a phase (parsing), so that a limit
+        hit by its last few units of work is charged to it."""
         try:
             self.check()
             self.check_memory()
@@ -175,6 +179,28 @@ class Limits:
                 raise Stop("timeout")
             if self.memory_mb is not None and (self._near or not n & MEMORY_MASK):
                 self.check_memory()
+
+    def work(self, units: int) -> None:
+        """``units`` of work of a stage that is not a grounding pass or a search (about one per
+        token parsed, per item built): the clock and the memory every 4,096 units (every 256
+        near the memory budget).  Stages call it every few thousand units, and once per form
+        or item besides; what they report adds up in :attr:`work_done`.
+
+        >>> lim = Limits(deadline=0.0)  # a deadline that has passed
+        >>> lim.work(10)  # not yet due: nothing is read
+        >>> try:
+        ...     lim.work(5_000)
+        ... except Stop as stop:
+        ...     stop.outcome, lim.work_done
+        ('timeout', 5010)
+        """
+        self.work_done = n = self.work_done + units
+        if n >= self._due:
+            if time.monotonic() > self.deadline:
+                raise Stop("timeout")
+            if self.memory_mb is not None:
+                self.check_memory()
+            self._due = n + (WORK_NEAR if self._near else WORK_EVERY)
 
     def tick(self) -> None:
         """One search expansion: the node budget, and the clock and the memory every 256

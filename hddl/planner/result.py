@@ -114,8 +114,8 @@ GROUNDING_FAILURES: tuple[type[BaseException], ...] = _grounding_errors()
 def parsing_stopped(outcome: str, stats: PlanStats, started: float,
                     memory_mb: float | None) -> PlanResult:
     """The result of a run that hit its deadline or memory budget (``outcome``: the
-    :class:`~hddl.planner.limits.Stop` outcome) while parsing the files it was given; the
-    parser is not interrupted, so this is checked when it returns."""
+    :class:`~hddl.planner.limits.Stop` outcome) while reading or parsing the files it was
+    given (the parser stops inside the loop that was running, see :mod:`hddl.parsing.limits`)."""
     import time
 
     stats.time_total = time.monotonic() - started
