@@ -80,6 +80,7 @@ from .ast import (
 )
 from .diagnostics import Diagnostic, ParseError, Report, Severity
 from .roots import RootMode, root_tasks
+from .runtime import limits_in_force
 from .source import Source, Span
 
 #: how the tasks mapped from goal atoms are ordered in the initial network
@@ -236,7 +237,11 @@ def _declare_undeclared(domain: Domain, problem: Problem) -> tuple[Problem, list
     # per undeclared object: its spelling, first use and the type constraints of its uses
     uses: dict[str, tuple[str, Span | None, list[tuple[str, tuple[str, ...]]]]] = {}
 
+    limits = limits_in_force()
+
     def visit(a: Atom) -> None:
+        if limits is not None:
+            limits.work(1)
         pred = names.predicates.get(key(a.predicate))
         if pred is None or len(pred.parameters) != len(a.args):
             return  # reported by the check itself
@@ -297,7 +302,11 @@ def _check_problem(domain: Domain, problem: Problem,
     names = _Names(domain, problem)
     diags: list[Diagnostic] = []
     ctx = f"problem {problem.name}"
+    # the limits of the run (hddl plan's --timeout, --memory-mb), once per object, atom, goal
+    limits = limits_in_force()
     for o in problem.objects:
+        if limits is not None:
+            limits.work(1)
         for t in type_names(o.type):
             if key(t) not in names.types:
                 diags.append(
@@ -323,6 +332,8 @@ def _check_problem(domain: Domain, problem: Problem,
         return Const(decl.name, t.span)
 
     def atom(a: Atom, where: str) -> Atom:
+        if limits is not None:
+            limits.work(1)
         pred = names.predicates.get(key(a.predicate))
         if pred is None:
             diags.append(
@@ -594,7 +605,10 @@ def _map_goals(
     """For each positive goal atom the best task whose annotated effect unifies with it."""
     mapped: list[_Mapped] = []
     unmapped: list[Atom] = []
+    limits = limits_in_force()
     for g in conjuncts(problem.goal):
+        if limits is not None:
+            limits.work(1 + len(annotations.tasks))
         if not isinstance(g, Atom):
             continue
         best: tuple[int, int, _Mapped] | None = None
@@ -641,7 +655,10 @@ def _covered_once(mapped: list[_Mapped]) -> list[_Mapped]:
     goals = [(key(m.goal.predicate), tuple(key(t.name) for t in m.goal.args)) for m in mapped]
     effects = [_instantiate(_positive_effects(m.annotation.effect), m.annotation, m) for m in mapped]
     keep: list[_Mapped] = []
+    limits = limits_in_force()
     for i, m in enumerate(mapped):
+        if limits is not None:
+            limits.work(len(mapped))
         covered = any(
             j != i
             and free(mapped[j]) == 0
@@ -679,14 +696,19 @@ def _order(mapped: list[_Mapped]) -> list[tuple[int, int]]:
     candidates: list[tuple[int, int]] = []
     effects = [_instantiate(_positive_effects(m.annotation.effect), m.annotation, m) for m in mapped]
     needs = [_instantiate(_positive_preconditions(m.annotation.precondition), m.annotation, m) for m in mapped]
+    limits = limits_in_force()
     # a task whose effect another task's precondition needs comes first
     for i in range(n):
+        if limits is not None:
+            limits.work(n)
         for j in range(n):
             if i != j and any(_may_equal(e, p) for e in effects[i] for p in needs[j]):
                 candidates.append((i, j))
     # support: the atom about an object (its first argument) before atoms that use the object
     # as a later argument -- e.g. (on-table a) < (on b a) < (on c b): towers bottom-up
     for i in range(n):
+        if limits is not None:
+            limits.work(n)
         gi = mapped[i].goal
         if not gi.args:
             continue
@@ -710,12 +732,16 @@ def _order(mapped: list[_Mapped]) -> list[tuple[int, int]]:
         return False
 
     for i, j in candidates:
+        if limits is not None:
+            limits.work(n)  # a walk of the edges so far
         if j not in succ[i] and not reaches(j, i):
             succ[i].add(j)
     # transitive reduction
     edges: list[tuple[int, int]] = []
     for i in range(n):
         for j in sorted(succ[i]):
+            if limits is not None:
+                limits.work(n * len(succ[i]))
             others = succ[i] - {j}
             if not any(reaches(k, j) for k in others):
                 edges.append((i, j))
@@ -764,7 +790,10 @@ def _task_network(
         for i, j in edges:
             preds[j].add(i)
         placed: list[int] = []
+        limits = limits_in_force()
         while len(placed) < n:
+            if limits is not None:
+                limits.work(n)
             nxt_i = min(i for i in range(n) if i not in placed and preds[i] <= set(placed))
             placed.append(nxt_i)
         subtasks = [replace(subtasks[i], id=f"task{k}") for k, i in enumerate(placed)]
@@ -858,7 +887,10 @@ def build_goal_problem(
 def _match_subtasks(htn: InitialNetwork, mapped: list[_Mapped]) -> list[Subtask]:
     pool = list(htn.network.subtasks)
     out: list[Subtask] = []
+    limits = limits_in_force()
     for m in mapped:
+        if limits is not None:
+            limits.work(len(pool))
         for s in pool:
             if key(s.task) == key(m.task.name) and all(
                 isinstance(a, Var) or key(a.name) == key(m.binding.get(key(p.name), ""))

@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the embedded planner (default) or the PANDA chain (pandaPIparser, pandaPIgrounder, pandaPIengine)",
     )
     parser.add_argument(
-        "--timeout", type=float, default=60.0, help="seconds, grounding included (default 60)"
+        "--timeout", type=float, default=60.0,
+        help="seconds for the whole command: reading and parsing the files, building the goal "
+        "problem, grounding and search (default 60)"
     )
     parser.add_argument(
         "--format", choices=("ipc", "json"), default="ipc", help="output format (default ipc)"
@@ -87,9 +90,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _budget(ceiling_mb: float | None) -> float | None:
-    """``hddl.plan``'s memory budget (what the run may add) for a ceiling on this process's
-    resident memory (``--memory-mb``: the process is the user's unit, as in the IPC); the files
-    are parsed by then, so the budget is what is left for grounding and search."""
+    """The memory budget (what a phase may add) for a ceiling on this process's resident
+    memory (``--memory-mb``: the process is the user's unit, as in the IPC): asked before the
+    files are read, for reading them, and again after, for grounding and search."""
     if ceiling_mb is None:
         return None
     from .limits import resident_mb
@@ -132,59 +135,91 @@ def _read(path: str, kind: str) -> Domain | Problem | str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..runtime import Stop, under_limits
     from ..writer import write_plan
     from . import PlanStatus, plan
+    from .limits import INF, Limits
+    from .result import PlanResult, PlanStats, stopped_while
 
-    domain = _read(args.domain, "domain")
-    if isinstance(domain, str):
-        print(domain, file=sys.stderr)
-        return 2
-    problem = _read(args.problem, "problem")
-    if isinstance(problem, str):
-        print(problem, file=sys.stderr)
-        return 2
-    assert isinstance(domain, Domain) and isinstance(problem, Problem)
-    if args.tasks is not None and not Path(args.tasks).is_file():
-        print(f"hddl plan: {args.tasks}: no such file", file=sys.stderr)
-        return 2
+    t0 = time.monotonic()
+    # one deadline for the whole command: reading, parsing and building the goal problem
+    # count against --timeout as grounding and search do, and --memory-mb bounds them too
+    no_deadline = args.timeout <= 0 and args.max_nodes is not None
+    deadline = INF if no_deadline else t0 + max(0.0, args.timeout)
+    reading = Limits(deadline, _budget(args.memory_mb))
     insert = args.insert
-    if insert is not None and insert < -1:
-        print("hddl plan: error: --insert K needs K >= 0", file=sys.stderr)
-        return 2
-    # the PANDA chain reads the user's files (its messages then cite their lines) unless a goal
-    # problem was built from them
-    tool_inputs: tuple[object, object] = (args.domain, args.problem)
-    if problem.htn is None or args.tasks is not None:
-        # a PDDL problem: its goal problem, as hddl.goal_problem builds it
-        from ..goals import GoalProblemError, build_goal_problem
+    phase = "parsing"
+    stopped: PlanResult | None = None
+    try:
+        with under_limits(reading):
+            domain = _read(args.domain, "domain")
+            if isinstance(domain, str):
+                print(domain, file=sys.stderr)
+                return 2
+            problem = _read(args.problem, "problem")
+            if isinstance(problem, str):
+                print(problem, file=sys.stderr)
+                return 2
+            assert isinstance(domain, Domain) and isinstance(problem, Problem)
+            if args.tasks is not None and not Path(args.tasks).is_file():
+                print(f"hddl plan: {args.tasks}: no such file", file=sys.stderr)
+                return 2
+            if insert is not None and insert < -1:
+                print("hddl plan: error: --insert K needs K >= 0", file=sys.stderr)
+                return 2
+            # a limit hit by the last tokens parsed is parsing's
+            reading.check()
+            reading.check_memory()
+            # the PANDA chain reads the user's files (its messages then cite their lines)
+            # unless a goal problem was built from them
+            tool_inputs: tuple[object, object] = (args.domain, args.problem)
+            if problem.htn is None or args.tasks is not None:
+                # a PDDL problem: its goal problem, as hddl.goal_problem builds it
+                from ..goals import GoalProblemError, build_goal_problem
 
-        try:
-            goal = build_goal_problem(domain, problem, tasks=args.tasks)
-        except (GoalProblemError, ParseError) as exc:
-            print(f"{exc}\nhddl plan: {args.problem}: cannot build the goal problem", file=sys.stderr)
-            return 2
-        for d in goal.report:
-            print(f"hddl plan: {d}", file=sys.stderr)
-        domain, problem = goal.domain, goal.problem
-        tool_inputs = (domain, problem)
-    if args.planner == "panda" and insert is not None:
+                phase = "building the goal problem"
+                try:
+                    goal = build_goal_problem(domain, problem, tasks=args.tasks)
+                except (GoalProblemError, ParseError) as exc:
+                    print(f"{exc}\nhddl plan: {args.problem}: cannot build the goal problem",
+                          file=sys.stderr)
+                    return 2
+                reading.check()
+                reading.check_memory()
+                for d in goal.report:
+                    print(f"hddl plan: {d}", file=sys.stderr)
+                domain, problem = goal.domain, goal.problem
+                tool_inputs = (domain, problem)
+    except (Stop, MemoryError) as exc:
+        outcome = exc.outcome if isinstance(exc, Stop) else "memout"
+        stopped = stopped_while(outcome, phase, PlanStats(search=args.search), t0, reading.memory_mb)
+    if stopped is not None:
+        result = stopped
+    elif args.planner == "panda" and insert is not None:
         print("hddl plan: error: --insert is for the embedded planner", file=sys.stderr)
         return 2
-    if args.planner == "panda":
-        from ..backends import panda
-
-        result = panda.plan(*tool_inputs, timeout=args.timeout)
     else:
-        result = plan(
-            domain,
-            problem,
-            timeout=args.timeout if args.timeout > 0 or args.max_nodes is None else None,
-            memory_mb=_budget(args.memory_mb),
-            search=args.search,
-            max_nodes=args.max_nodes,
-            insertion=insert is not None,
-            max_insertions=None if insert is None or insert < 0 else insert,
-        )
+        assert isinstance(domain, Domain) and isinstance(problem, Problem)
+        read_s = time.monotonic() - t0
+        left = None if no_deadline else max(0.0, deadline - time.monotonic())
+        if args.planner == "panda":
+            from ..backends import panda
+
+            result = panda.plan(*tool_inputs, timeout=args.timeout if left is None else left)
+        else:
+            result = plan(
+                domain,
+                problem,
+                timeout=left,
+                memory_mb=_budget(args.memory_mb),
+                search=args.search,
+                max_nodes=args.max_nodes,
+                insertion=insert is not None,
+                max_insertions=None if insert is None or insert < 0 else insert,
+            )
+        # the command's time: reading and parsing included
+        result.stats.extra["time_read"] = read_s
+        result.stats.time_total += read_s
     if result.status is PlanStatus.ERROR:
         # the grounder's message starts with file:line:column when it has a location
         print(f"hddl plan: error: {result.message}", file=sys.stderr)

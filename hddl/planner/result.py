@@ -116,14 +116,22 @@ def parsing_stopped(outcome: str, stats: PlanStats, started: float,
     """The result of a run that hit its deadline or memory budget (``outcome``: the
     :class:`~hddl.planner.limits.Stop` outcome) while reading or parsing the files it was
     given (the parser stops inside the loop that was running, see :mod:`hddl.parsing.limits`)."""
+    return stopped_while(outcome, "parsing", stats, started, memory_mb)
+
+
+def stopped_while(outcome: str, phase: str, stats: PlanStats, started: float,
+                  memory_mb: float | None) -> PlanResult:
+    """The TIMEOUT or MEMOUT result (``outcome``: ``timeout``, ``memout``) of a run stopped
+    in ``phase`` (``"parsing"``, ``"building the goal problem"``), with the time spent
+    (``started``: its ``time.monotonic()``)."""
     import time
 
     stats.time_total = time.monotonic() - started
     if outcome == "memout":
         limit = f"{memory_mb:g} MiB" if memory_mb is not None else "the memory limit"
         return PlanResult(PlanStatus.MEMOUT, message=f"memory limit of {limit} exceeded while "
-                          "parsing", stats=stats)
-    return PlanResult(PlanStatus.TIMEOUT, message="timeout while parsing", stats=stats)
+                          f"{phase}", stats=stats)
+    return PlanResult(PlanStatus.TIMEOUT, message=f"timeout while {phase}", stats=stats)
 
 
 def grounding_failed(exc: BaseException, stats: PlanStats, started: float,
