@@ -20,6 +20,7 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 from types import FrameType, SimpleNamespace
+from unittest import mock
 
 import pytest
 from hypothesis import given, settings
@@ -135,13 +136,8 @@ def test_the_tokenizer_gives_the_same_tokens_chunk_by_chunk(pieces: list[str], c
     a comment): the tokens, offsets and comments are those of the one-piece split."""
     text = "".join(pieces)
     plain = lexer.tokenize(text)
-    saved = lexer.TEXT_CHUNK
-    lexer.TEXT_CHUNK = chunk
-    try:
-        with under_limits(_Null()):
-            chunked = lexer.tokenize(text)
-    finally:
-        lexer.TEXT_CHUNK = saved
+    with mock.patch.object(lexer, "TEXT_CHUNK", chunk), under_limits(_Null()):
+        chunked = lexer.tokenize(text)
     assert chunked == plain
 
 
