@@ -15,7 +15,19 @@ in the child and parsed *before* the clock starts):
   (it grew to 3.4 GB and reported TIMEOUT);
 * ``search-po`` — an infinite partial-order search space (the search's own checks);
 * ``search-po-memory`` — the same space under ``--memory-mb`` with greedy best-first search
-  (its open list grows with every node): the memory budget while searching.
+  (its open list grows with every node): the memory budget while searching;
+* ``cli-parse-10mb`` — ``hddl plan`` on a generated domain of ``--size-mb`` (default 10) MB with
+  ``--timeout``: the command parses under the deadline (it used to parse before the clock
+  started, and the parser could not be interrupted);
+* ``cli-parse-10mb-memory`` — the same command with ``--memory-mb`` as the process's ceiling:
+  ``MEMOUT`` while parsing.
+
+The two ``cli-*`` scenarios run ``hddl.cli.main`` in the child on files written by the parent
+(``benchmarks/parse_corpus.py``'s ``generated_domain``); their wall time is the command's, from
+the call of ``main`` to the moment the result is written (interpreter start-up and imports not
+included; ``returned`` is when ``main`` returns, after freeing what the stopped parser had built),
+and their memory figure is the peak of the process over the ceiling (``--memory-mb`` bounds the
+process).
 
 For the deadline scenarios the figure is ``overrun = time_total - timeout`` (goal: < 1 s); for
 the memory one, ``(peak - start) / limit``: the growth of the child's resident memory from the
@@ -67,6 +79,40 @@ elif name == "wide-8x30":
     p = hddl.parse_problem(f"(define (problem q) (:domain d) (:objects {objs})"
         " (:htn :ordered-subtasks (t)) (:init))")
     kw = {"timeout": 600, "memory_mb": memory}
+elif name.startswith("cli-"):
+    import contextlib, io
+    from hddl.cli import main
+    d, p = sys.argv[4], sys.argv[5]
+    argv = ["plan", d, p, "--format", "json"]
+    argv += (["--memory-mb", str(memory), "--timeout", "600"] if name.endswith("-memory")
+             else ["--timeout", str(timeout)])
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        hwm = True
+    except OSError:
+        hwm = False
+    class Stamped(io.StringIO):
+        at = 0.0
+        def write(self, text):
+            self.at = self.at or time.monotonic()
+            return super().write(text)
+    out = Stamped()
+    start = time.monotonic()
+    with contextlib.redirect_stdout(out):
+        main(argv)
+    returned = time.monotonic() - start
+    wall = out.at - start
+    doc = json.loads(out.getvalue())
+    if hwm:
+        with open("/proc/self/status") as f:
+            peak = next(int(l.split()[1]) / 1024 for l in f if l.startswith("VmHWM:"))
+    else:
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps({"status": doc["status"], "message": doc["message"], "wall": wall,
+                      "returned": returned, "time_ground": doc["stats"]["time_ground"],
+                      "peak_mb": peak, "start_mb": 0.0}))
+    sys.exit(0)
 else:  # search-po, search-po-memory
     fix = hddl.__file__.rsplit("/hddl/", 1)[0] + "/tests/fixtures/planner/"
     d = hddl.parse_domain(fix + "infinite-po-domain.hddl")
@@ -93,23 +139,28 @@ print(json.dumps({"status": r.status.value, "message": r.message, "wall": wall,
                   "time_ground": r.stats.time_ground, "peak_mb": peak, "start_mb": base}))
 """
 
-SCENARIOS = ("subtasks-8000", "self-1m", "wide-8x30", "search-po", "search-po-memory")
+SCENARIOS = ("subtasks-8000", "self-1m", "wide-8x30", "search-po", "search-po-memory",
+             "cli-parse-10mb", "cli-parse-10mb-memory")
+MEMORY_SCENARIOS = ("wide-8x30", "search-po-memory", "cli-parse-10mb-memory")
 
 
-def run(name: str, timeout: float, memory_mb: float) -> dict[str, Any]:
+def run(name: str, timeout: float, memory_mb: float, files: tuple[str, str] = ("", "")) -> dict[str, Any]:
     proc = subprocess.run(
-        [sys.executable, "-c", CHILD, name, str(timeout), str(memory_mb)],
+        [sys.executable, "-c", CHILD, name, str(timeout), str(memory_mb), *files],
         capture_output=True, text=True, timeout=900, check=False, cwd=ROOT,
     )
     if proc.returncode != 0:
         return {"scenario": name, "status": "crashed", "message": proc.stderr.strip()[-300:]}
     row: dict[str, Any] = {"scenario": name, **json.loads(proc.stdout.strip().splitlines()[-1])}
-    if name in ("wide-8x30", "search-po-memory"):
+    if name in MEMORY_SCENARIOS:
         row["limit"] = f"{memory_mb:g} MiB"
-        row["figure"] = f"growth/limit {(row['peak_mb'] - row['start_mb']) / memory_mb:.3f}"
+        what = "peak/limit" if name.startswith("cli-") else "growth/limit"
+        row["figure"] = f"{what} {(row['peak_mb'] - row['start_mb']) / memory_mb:.3f}"
     else:
         row["limit"] = f"{timeout:g} s"
         row["figure"] = f"overrun {row['wall'] - timeout:+.2f} s"
+        if "returned" in row:
+            row["figure"] += f" (returned {row['returned'] - timeout:+.2f} s)"
     return row
 
 
@@ -118,9 +169,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, default=5.0)
     ap.add_argument("--memory-mb", type=float, default=300.0)
     ap.add_argument("--only", default=None)
+    ap.add_argument("--size-mb", type=float, default=10.0, help="the cli-* scenarios' domain (MB)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    rows = [run(n, args.timeout, args.memory_mb) for n in SCENARIOS if args.only in (None, n)]
+    names = [n for n in SCENARIOS if args.only in (None, n)]
+    with tempfile.TemporaryDirectory(prefix="hddl-limits-") as tmp:
+        files = ("", "")
+        if any(n.startswith("cli-") for n in names):
+            sys.path.insert(0, str(Path(__file__).resolve().parent))
+            from parse_corpus import generated_domain
+
+            d, p = Path(tmp) / "domain.hddl", Path(tmp) / "problem.hddl"
+            d.write_text(generated_domain(int(args.size_mb * 1e6)), encoding="utf-8")
+            p.write_text("(define (problem q) (:domain gen) (:objects a b c - block)"
+                         " (:htn :ordered-subtasks (t0 a b)) (:init (on a c) (clear a)))\n",
+                         encoding="utf-8")
+            files = (str(d), str(p))
+        rows = [run(n, args.timeout, args.memory_mb, files) for n in names]
     load = os.getloadavg() if hasattr(os, "getloadavg") else (0.0, 0.0, 0.0)
     print("| scenario | limit | status | wall (s) | grounding (s) | peak MiB | figure |")
     print("|---|---|---|---|---|---|---|")

@@ -9,6 +9,8 @@ from __future__ import annotations
 import bisect
 import re
 from dataclasses import dataclass, field
+from itertools import accumulate, repeat
+from operator import add
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -65,12 +67,10 @@ class Source:
     invalid: tuple[tuple[int, bytes], ...] = ()
 
     def __post_init__(self) -> None:
-        starts = [0]
-        find = self.text.find
-        i = find("\n")
-        while i >= 0:
-            starts.append(i + 1)
-            i = find("\n", i + 1)
+        # the offset after each newline, at C speed (a file of 10 million newlines is read in
+        # a fraction of a second): a line starts where the one before ends, plus its newline
+        starts = list(accumulate(map(add, map(len, self.text.split("\n")), repeat(1)), initial=0))
+        del starts[-1]  # the last line has no newline after it
         self._line_starts = starts
 
     @classmethod
@@ -138,8 +138,14 @@ def decode(data: bytes) -> tuple[str, tuple[tuple[int, bytes], ...]]:
     if encoding != "utf-8":
         text = data.decode(encoding, errors="replace")
         return text, tuple((i, b"") for i, ch in enumerate(text) if ch == "\ufffd")
+    try:
+        # valid UTF-8 (nearly every file): no search for bad bytes (a regex over the whole
+        # text, 0.1 s a 10 MB file)
+        return data.decode("utf-8"), ()
+    except UnicodeDecodeError:
+        pass
     text = data.decode("utf-8", errors="surrogateescape")  # each bad byte -> U+DC80..U+DCFF
-    if not _SURROGATE.search(text):
+    if not _SURROGATE.search(text):  # pragma: no cover - strict decoding failed, so one is there
         return text, ()
     parts: list[str] = []
     invalid: list[tuple[int, bytes]] = []

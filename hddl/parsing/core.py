@@ -34,7 +34,7 @@ from ..source import UNSAFE, Source, Span, printable
 from . import fast
 from .driver import NoParse, driver_for
 from .lexer import Block, Tok, TokenLexer, Tokens, tokenize
-from .limits import EVERY, Stop, budget
+from .limits import EVERY, Budget, Stop, aged_on_stop, budget, search_in_slabs
 from .recovery import recover_declaration
 from .transform import Builder, Section
 
@@ -748,10 +748,7 @@ class _Reader:
         # closing ')' found by list.index; the token loop below only where a form is left
         # open, nested too deep or unclosed
         if self._depth is None:
-            self._depth = list(accumulate(map(_DELTA.get, values, repeat(0))))
-            lowered = map(str.lower, values)
-            self._tops = [k for k in compress(range(n), map(_ALL_TOP.__contains__, lowered))
-                          if k and values[k - 1] == "("]
+            self._depth, self._tops = _depth_and_tops(values, budget())
         running = self._depth
         tops = self._tops
         assert tops is not None
@@ -861,6 +858,29 @@ class _Reader:
                 if bad >= j or starts[bad] != tok.start_pos:
                     return None
         return None
+
+
+def _depth_and_tops(values: list[str], limits: Budget | None) -> tuple[list[int], list[int]]:
+    """The running depth of parentheses after each token, and the indices of the top-level
+    keywords that follow a "(": one pass at C speed, or, with limits in force, one per slab
+    of tokens, each reported (a whole 10 MB file takes a second)."""
+    n = len(values)
+    step = n if limits is None else EVERY * 16
+    depth: list[int] = []
+    tops: list[int] = []
+    d = 0
+    for a in range(0, n, step):
+        chunk = values if step >= n else values[a : a + step]
+        part = list(accumulate(map(_DELTA.get, chunk, repeat(0)), initial=d))
+        del part[0]
+        d = part[-1]
+        depth += part
+        lowered = map(str.lower, chunk)
+        tops += [k for k in compress(range(a, a + len(chunk)), map(_ALL_TOP.__contains__, lowered))
+                 if k and values[k - 1] == "("]
+        if limits is not None:
+            limits.work(len(chunk))
+    return depth, tops
 
 
 _DECL_KIND: dict[type, str] = {A.Task: "task", A.Method: "method", A.Action: "action"}
@@ -1095,7 +1115,7 @@ def parse_source(
     """
     lark, builder = lark_parser()
     diagnostics: list[Diagnostic] = _encoding_errors(source)
-    with paused_gc():
+    with paused_gc(), aged_on_stop():
         tokens = tokenize(source.text)
         diagnostics.extend(_character_errors(source, tokens))
         with _LOCK:
@@ -1156,7 +1176,7 @@ def _character_errors(source: Source, tokens: Tokens) -> list[Diagnostic]:
     division operator): it cannot be a name, printed safely or passed to a planner.  The text is
     searched once; words are looked up only where such a character is."""
     text = source.text
-    if not _NAME_UNSAFE.search(text):
+    if not search_in_slabs(_NAME_UNSAFE, text):
         return []
     starts, values = tokens.starts, tokens.values
     out: list[Diagnostic] = []

@@ -193,6 +193,10 @@ def run(args: argparse.Namespace) -> int:
     except (Stop, MemoryError) as exc:
         outcome = exc.outcome if isinstance(exc, Stop) else "memout"
         stopped = stopped_while(outcome, phase, PlanStats(search=args.search), t0, reading.memory_mb)
+        # the traceback holds the parser's frames, with the tokens and the part of the AST
+        # built so far: freeing millions of objects takes up to a second, so it is done when
+        # the command returns, after the result is out
+        held = exc  # noqa: F841
     if stopped is not None:
         result = stopped
     elif args.planner == "panda" and insert is not None:
