@@ -24,8 +24,9 @@ in the child and parsed *before* the clock starts):
 
 The two ``cli-*`` scenarios run ``hddl.cli.main`` in the child on files written by the parent
 (``benchmarks/parse_corpus.py``'s ``generated_domain``); their wall time is the command's, from
-the call of ``main`` to the moment the result is written (interpreter start-up and imports not
-included; ``returned`` is when ``main`` returns, after freeing what the stopped parser had built),
+the call of ``main`` to the moment the result is written (interpreter start-up not included,
+the planner's imports included), beside the command's own ``time_total`` (its clock starts when
+``hddl plan`` runs, after those imports; the deadline counts from there),
 and their memory figure is the peak of the process over the ceiling (``--memory-mb`` bounds the
 process).
 
@@ -110,7 +111,8 @@ elif name.startswith("cli-"):
     else:
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps({"status": doc["status"], "message": doc["message"], "wall": wall,
-                      "returned": returned, "time_ground": doc["stats"]["time_ground"],
+                      "returned": returned, "command": doc["stats"]["time_total"],
+                      "time_ground": doc["stats"]["time_ground"],
                       "peak_mb": peak, "start_mb": 0.0}))
     sys.exit(0)
 else:  # search-po, search-po-memory
@@ -159,8 +161,11 @@ def run(name: str, timeout: float, memory_mb: float, files: tuple[str, str] = ("
     else:
         row["limit"] = f"{timeout:g} s"
         row["figure"] = f"overrun {row['wall'] - timeout:+.2f} s"
-        if "returned" in row:
-            row["figure"] += f" (returned {row['returned'] - timeout:+.2f} s)"
+        if "command" in row:
+            # the command's own clock starts when `hddl plan` runs, after main() has imported
+            # the planner; `wall` counts from the call of main()
+            row["figure"] = (f"overrun {row['command'] - timeout:+.2f} s on the command's clock, "
+                             f"{row['wall'] - timeout:+.2f} s from main()")
     return row
 
 
