@@ -236,7 +236,8 @@ def test_memory_is_checked_in_every_phase(monkeypatch: pytest.MonkeyPatch, phase
 
 def test_memory_is_checked_after_parsing(monkeypatch: pytest.MonkeyPatch) -> None:
     """Inputs given as paths are parsed inside ``plan``: what parsing adds is charged to the run
-    (the parser is not interrupted; the budget is checked when it returns)."""
+    (on files this small the parser's reports are not yet due: the budget is seen when it
+    returns; ``tests/test_limits_phases.py`` stops it inside its loops)."""
     readings = iter([100.0])
     monkeypatch.setattr(limits_mod, "resident_mb", lambda: next(readings, 1_000.0))
     for insertion in (False, True):

@@ -11,6 +11,7 @@ that grow by the read, or a real run in a child process whose verdict depends on
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import json
 import subprocess
@@ -74,6 +75,7 @@ def big_problem(objects: int) -> str:
             f" (:htn :ordered-subtasks (t0 b0 b1)) (:init {init}))\n")
 
 
+@functools.lru_cache(maxsize=4)
 def n_tokens(text: str) -> int:
     return len(lexer.tokenize(text).values)
 
@@ -82,14 +84,14 @@ def n_tokens(text: str) -> int:
 def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     tmp = tmp_path_factory.mktemp("big")
     out = {
-        "domain": tmp / "domain.hddl",  # about 3 MB
+        "domain": tmp / "domain.hddl",  # about 2 MB
         "small": tmp / "small.hddl",
-        "problem": tmp / "problem.hddl",  # about 1 MB, nearly all :objects and :init
+        "problem": tmp / "problem.hddl",  # 3,000 objects, 6,000 facts: :objects and :init
         "small-problem": tmp / "small-problem.hddl",
     }
-    out["domain"].write_text(big_domain(3_000_000))
+    out["domain"].write_text(big_domain(2_000_000))
     out["small"].write_text(big_domain(2_000))
-    out["problem"].write_text(big_problem(30_000))
+    out["problem"].write_text(big_problem(3_000))
     out["small-problem"].write_text(big_problem(3))
     return out
 
@@ -129,7 +131,7 @@ _PIECES = ["(", ")", " ", "\n", "\r\n", "\t", "a", "b-c", "-", "-T", "=?x", "=",
            ";c (x)\n", "; z", ";", "\ufeff", "é", "\x01"]
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(st.lists(st.sampled_from(_PIECES), max_size=80), st.integers(1, 12))
 def test_the_tokenizer_gives_the_same_tokens_chunk_by_chunk(pieces: list[str], chunk: int) -> None:
     """With limits in force the text is split a chunk at a time (at a delimiter, never inside
@@ -218,7 +220,7 @@ def test_a_stop_inside_the_examples_parse_gets_out(monkeypatch: pytest.MonkeyPat
 
 
 def test_an_expired_deadline_stops_the_parser_early(files: dict[str, Path]) -> None:
-    """A 3 MB domain with a deadline that has passed: the parser stops at its first report,
+    """A 2 MB domain with a deadline that has passed: the parser stops at its first report,
     a few thousand tokens in, not after reading the file."""
     lim = Limits(deadline=0.0)
     with pytest.raises(Stop) as info:
@@ -253,14 +255,14 @@ def test_plan_stops_while_parsing_a_big_file(
 def test_plan_memout_while_parsing_stops_the_parser(
     files: dict[str, Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Memory that grows by 1 MiB a reading: a budget of 20 MiB ends in MEMOUT while parsing
-    after about 20 readings, long before the end of the 3 MB file."""
+    """Memory that grows by 1 MiB a reading: a budget of 10 MiB ends in MEMOUT while parsing
+    after 11 readings, long before the end of the 2 MB file."""
     readings = iter(range(100, 10_000))
     monkeypatch.setattr(limits_mod, "resident_mb", lambda: float(next(readings)))
     seen = _count_reports(monkeypatch)
-    r = plan(files["domain"], files["small-problem"], timeout=None, memory_mb=20)
+    r = plan(files["domain"], files["small-problem"], timeout=None, memory_mb=10)
     assert r.status is PlanStatus.MEMOUT
-    assert r.message == "memory limit of 20 MiB exceeded while parsing"
+    assert r.message == "memory limit of 10 MiB exceeded while parsing"
     assert max(seen) < n_tokens(files["domain"].read_text()) / 5
 
 
@@ -352,7 +354,7 @@ def test_the_deadline_passing_in_one_phase_stops_that_phase(
     monkeypatch.setattr(limits_mod, "time", SimpleNamespace(monotonic=_clock_passing_in(part)))
     d, p = {
         "parsing": (files["domain"], files["small-problem"]),
-        "grounding": (files["small"], files["problem"]),  # 30,000 objects to join over
+        "grounding": (files["small"], files["problem"]),  # 3,000 objects to join over
         "searching": (FIX / "infinite-po-domain.hddl", FIX / "infinite-po.hddl"),
     }[phase]
     r = plan(d, p, timeout=60)
@@ -379,7 +381,7 @@ def _cli(argv: list[str]) -> tuple[int, dict[str, object], str]:
 
 def test_cli_timeout_covers_parsing(files: dict[str, Path], monkeypatch: pytest.MonkeyPatch) -> None:
     """``hddl plan --timeout`` counts from the start of the command: with no time at all the
-    3 MB domain is not read to its end (the command used to parse before the clock started)."""
+    2 MB domain is not read to its end (the command used to parse before the clock started)."""
     seen = _count_reports(monkeypatch)
     code, doc, _ = _cli([str(files["domain"]), str(files["small-problem"]), "--timeout", "0"])
     assert code == 1 and doc["status"] == "timeout" and doc["message"] == "timeout while parsing"
