@@ -447,3 +447,13 @@ def test_cli_without_limits_hit_still_plans(tmp_path: Path) -> None:
     stats = doc["stats"]
     assert isinstance(stats, dict)
     assert stats["time_total"] >= stats["extra"]["time_read"] > 0
+
+
+def test_python_out_of_memory_while_parsing_is_a_memout(monkeypatch: pytest.MonkeyPatch) -> None:
+    def exhausted(text: str) -> lexer.Tokens:
+        raise MemoryError
+
+    monkeypatch.setattr(sys.modules["hddl.parsing.core"], "tokenize", exhausted)
+    for insertion in (False, True):
+        r = plan(FIX / "infinite-po-domain.hddl", FIX / "infinite-po.hddl", insertion=insertion)
+        assert r.status is PlanStatus.MEMOUT and r.message == "out of memory while parsing"

@@ -55,7 +55,8 @@ def load_within(
     domain: Domain | str | Path, problem: Problem | str | Path, limits: Limits
 ) -> tuple[Domain, Problem] | str:
     """The domain and problem of a run, parsed within its ``limits``: the nodes, or the outcome
-    (``timeout``, ``memout``) of the limit hit while reading or parsing them (the parser
+    (``timeout``, ``memout``; ``oom`` when Python ran out of memory) of the limit hit while
+    reading or parsing them (the parser
     reports its work every few thousand tokens; see :mod:`hddl.parsing.limits`).  Bad input
     raises :class:`~hddl.ParseError` or ``OSError``."""
     try:
@@ -64,7 +65,7 @@ def load_within(
     except Stop as stop:
         return stop.outcome
     except MemoryError:
-        return "memout"
+        return "oom"
     assert isinstance(d, Domain) and isinstance(p, Problem)
     if not (isinstance(domain, Domain) and isinstance(problem, Problem)):
         # the end of the phase: a limit hit by the last few thousand tokens is parsing's too

@@ -191,7 +191,7 @@ def run(args: argparse.Namespace) -> int:
                 domain, problem = goal.domain, goal.problem
                 tool_inputs = (domain, problem)
     except (Stop, MemoryError) as exc:
-        outcome = exc.outcome if isinstance(exc, Stop) else "memout"
+        outcome = exc.outcome if isinstance(exc, Stop) else "oom"
         stopped = stopped_while(outcome, phase, PlanStats(search=args.search), t0, reading.memory_mb)
         # the traceback holds the parser's frames, with the tokens and the part of the AST
         # built so far: freeing millions of objects takes up to a second, so it is done when

@@ -121,12 +121,14 @@ def parsing_stopped(outcome: str, stats: PlanStats, started: float,
 
 def stopped_while(outcome: str, phase: str, stats: PlanStats, started: float,
                   memory_mb: float | None) -> PlanResult:
-    """The TIMEOUT or MEMOUT result (``outcome``: ``timeout``, ``memout``) of a run stopped
-    in ``phase`` (``"parsing"``, ``"building the goal problem"``), with the time spent
-    (``started``: its ``time.monotonic()``)."""
+    """The TIMEOUT or MEMOUT result (``outcome``: ``timeout``, ``memout``, or ``oom`` when
+    Python ran out of memory) of a run stopped in ``phase`` (``"parsing"``, ``"building the
+    goal problem"``), with the time spent (``started``: its ``time.monotonic()``)."""
     import time
 
     stats.time_total = time.monotonic() - started
+    if outcome == "oom":
+        return PlanResult(PlanStatus.MEMOUT, message=f"out of memory while {phase}", stats=stats)
     if outcome == "memout":
         limit = f"{memory_mb:g} MiB" if memory_mb is not None else "the memory limit"
         return PlanResult(PlanStatus.MEMOUT, message=f"memory limit of {limit} exceeded while "
