@@ -86,7 +86,9 @@ def plan(
     max_insertions: int | None = None,
     max_nodes: int | None = None,
 ) -> PlanResult:
-    """Solve ``problem`` over ``domain`` within ``timeout`` seconds (grounding included).
+    """Solve ``problem`` over ``domain`` within ``timeout`` seconds: reading and parsing them
+    (when given as paths or text: the parser stops inside its loops, TIMEOUT or MEMOUT "while
+    parsing"), grounding and search included.
 
     ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first and, on totally
     ordered models, tabled and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"`` or

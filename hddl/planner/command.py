@@ -1,5 +1,9 @@
 """``hddl plan DOMAIN PROBLEM``: solve a problem with the embedded planner.
 
+One deadline (``--timeout``) and one memory ceiling (``--memory-mb``) hold for the whole
+command: reading and parsing the files, building the goal problem, grounding and search (a
+limit hit while reading is ``timeout while parsing`` and the like, exit 1).
+
 Prints the plan in the IPC 2020 format (``--format ipc``, the default) or a JSON document with
 the status, the plan, its IPC text and the statistics (``--format json``).  The status line and
 statistics go to stderr in IPC mode.  Exit status: 0 solved, 1 not solved (unsolvable, timeout,
