@@ -30,11 +30,12 @@ from hypothesis import strategies as st
 import hddl
 from hddl.cli import main
 from hddl.parsing import lexer
-from hddl.parsing import limits as parse_limits
+from hddl.parsing.core import parse_source
 from hddl.planner import PlanStatus, plan
 from hddl.planner import limits as limits_mod
 from hddl.planner.limits import Limits, Stop
 from hddl.runtime import limits_in_force, under_limits
+from hddl.source import Source
 
 FIX = Path(__file__).parent / "fixtures" / "planner"
 BLOCKS = Path(__file__).parent.parent / "examples" / "blocksworld"
@@ -156,6 +157,12 @@ def test_parsing_under_limits_changes_nothing(files: dict[str, Path]) -> None:
         assert limited.node == plain.node
         assert [str(d) for d in limited.report] == [str(d) for d in plain.report]
         assert lim.work_done >= n_tokens(text)  # every token was reported (re-reads add)
+        # Lark's own driver throughout: its lexer hands the tokens out in slabs
+        lark_plain = parse_source(Source(text), use_driver=False)
+        with under_limits(Limits(deadline=float("inf"))):
+            lark_limited = parse_source(Source(text), use_driver=False)
+        assert lark_limited.node == lark_plain.node == plain.node
+        assert [str(d) for d in lark_limited.report] == [str(d) for d in lark_plain.report]
     assert limits_in_force() is None  # load(limits=) left nothing behind
 
 
@@ -172,7 +179,7 @@ def test_parsing_under_limits_changes_nothing(files: dict[str, Path]) -> None:
         ("problem", "parsing/fast.py", "_init"),
         ("problem", "parsing/fast.py", "_objects"),
         ("nested", "parsing/core.py", "scan_form"),  # a form nested too deep, token by token
-        ("error", "parsing/limits.py", "counted"),  # Lark's driver on the form with the error
+        ("error", "parsing/lexer.py", "_lex_in_slabs"),  # Lark's driver on the form with the error
         ("error", "parsing/recovery.py", "_parse"),  # the repairs tried
         ("controls", "parsing/core.py", "_character_errors"),
     ],
@@ -199,7 +206,7 @@ def test_each_loop_of_the_parser_stops_at_the_limit(
 def test_a_stop_inside_the_examples_parse_gets_out(monkeypatch: pytest.MonkeyPatch) -> None:
     """The hint of a syntax error comes from parsing example mistakes (``example_label``); a
     limit hit there is not taken for a broken example."""
-    monkeypatch.setattr(parse_limits, "EVERY", 1)  # Lark's lexer reports every token
+    monkeypatch.setattr(lexer, "EVERY", 1)  # Lark's lexer reports every 4 tokens
 
     class InExamples(Limits):
         __slots__ = ()

@@ -23,7 +23,7 @@ from typing import Any, cast
 
 from lark.lexer import Lexer, LexerState
 
-from .limits import EVERY, TEXT_CHUNK, Budget, budget, counted
+from .limits import EVERY, TEXT_CHUNK, Budget, budget
 
 __all__ = ["TOKEN_RE", "Block", "Tok", "TokenLexer", "Tokens", "tokenize"]
 
@@ -205,14 +205,28 @@ class TokenLexer(Lexer):
         return t
 
     def lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Any]:
-        limits = budget()
-        tokens = self._lex(lexer_state, parser_state)
-        return tokens if limits is None else counted(tokens, limits)
-
-    def _lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Any]:
         block = cast(Block, lexer_state.text)
-        toks = block.tokens
+        limits = budget()
+        if limits is None:
+            return self._lex(block, block.lo, block.hi, parser_state)
+        return self._lex_in_slabs(block, parser_state, limits)
+
+    def _lex_in_slabs(self, block: Block, parser_state: Any, limits: Budget) -> Iterator[Any]:
+        """The tokens of :meth:`_lex`, made and handed out a slab of :data:`EVERY` × 4 at a
+        time, each reported to ``limits`` (a form of millions of tokens with a syntax error
+        is read by Lark's driver too)."""
         lo, hi = block.lo, block.hi
+        step = EVERY * 4
+        for a in range(lo, hi, step):
+            b = min(hi, a + step)
+            yield from self._lex(block, a, b, parser_state, last=b == hi)
+            limits.work(b - a)
+        if hi <= lo:
+            yield from self._lex(block, lo, hi, parser_state)
+
+    def _lex(self, block: Block, lo: int, hi: int, parser_state: Any, *, last: bool = True) -> Iterator[Any]:
+        """Tokens ``lo..hi`` of ``block``; then, if ``last``, its synthetic ')'s."""
+        toks = block.tokens
         vals = toks.values[lo:hi]
         starts = toks.starts[lo:hi]
         get = self.type_cache.get
@@ -239,6 +253,8 @@ class TokenLexer(Lexer):
             pos = i + 1
         if pos < len(out):
             yield from out[pos:]
+        if not last:
+            return
         block.index = hi
         at = block.close_at
         for _ in range(block.close):

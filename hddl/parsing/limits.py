@@ -9,7 +9,8 @@ reads the clock and the memory every 4,096 tokens), and a limit that is hit rais
 * the tokenizer, every :data:`TEXT_CHUNK` characters (it splits the text at C speed, a chunk
   at a time) and every :data:`EVERY` comments;
 * the LALR driver (:mod:`.driver`), every :data:`EVERY` tokens it reads, and once per parse;
-* Lark's own driver (forms with syntax errors), every :data:`EVERY` tokens its lexer hands out;
+* Lark's own driver (forms with syntax errors), its lexer making and handing out the tokens
+  :data:`EVERY` × 4 at a time;
 * the fast path of ``:init`` and ``:objects`` (:mod:`.fast`), every :data:`EVERY` tokens;
 * the split into top-level forms, once per form, and its running depth of parentheses,
   every :data:`EVERY` × 16 tokens;
@@ -35,9 +36,8 @@ from __future__ import annotations
 
 import gc
 import re
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TypeVar
 
 from ..runtime import Budget, Stop, limits_in_force, under_limits
 
@@ -49,7 +49,6 @@ __all__ = [
     "Stop",
     "aged_on_stop",
     "budget",
-    "counted",
     "search_in_slabs",
     "under_limits",
 ]
@@ -62,25 +61,9 @@ TEXT_CHUNK = 1 << 14
 #: characters a whole-text scan at C speed (a regular expression) reads between two reports
 SCAN_CHUNK = 1 << 18
 
-T = TypeVar("T")
-
-
 def budget() -> Budget | None:
     """The limits in force for this parse (None: parse without any)."""
     return limits_in_force()
-
-
-def counted(items: Iterable[T], limits: Budget) -> Iterator[T]:
-    """``items``, reporting every :data:`EVERY` of them to ``limits`` (Lark's driver pulls
-    its tokens through this when a budget is set)."""
-    n = 0
-    for item in items:
-        n += 1
-        if n == EVERY:
-            limits.work(n)
-            n = 0
-        yield item
-    limits.work(n)
 
 
 def search_in_slabs(pattern: re.Pattern[str], text: str) -> bool:
