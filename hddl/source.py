@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .frozen import finish as _finish_classes
+from .runtime import limits_in_force
 
 if TYPE_CHECKING:
     from dataclasses import dataclass as frozen_dataclass
@@ -135,9 +136,15 @@ def decode(data: bytes) -> tuple[str, tuple[tuple[int, bytes], ...]]:
         if data.startswith(bom):
             data, encoding = data[len(bom):], enc
             break
+    limits = limits_in_force()
     if encoding != "utf-8":
         text = data.decode(encoding, errors="replace")
-        return text, tuple((i, b"") for i, ch in enumerate(text) if ch == "\ufffd")
+        bad: list[tuple[int, bytes]] = []
+        for m in _REPLACED.finditer(text):
+            bad.append((m.start(), b""))
+            if limits is not None and not len(bad) % 4096:
+                limits.work(4096)
+        return text, tuple(bad)
     try:
         # valid UTF-8 (nearly every file): no search for bad bytes (a regex over the whole
         # text, 0.1 s a 10 MB file)
@@ -152,6 +159,8 @@ def decode(data: bytes) -> tuple[str, tuple[tuple[int, bytes], ...]]:
     last = 0
     length = 0
     for m in _SURROGATE.finditer(text):
+        if limits is not None and not len(invalid) % 4096:
+            limits.work(4096)  # the limits of the run reading the file (hddl.runtime)
         parts.append(text[last : m.start()])
         length += m.start() - last
         invalid.append((length, m.group().encode("utf-8", errors="surrogateescape")))
@@ -163,6 +172,7 @@ def decode(data: bytes) -> tuple[str, tuple[tuple[int, bytes], ...]]:
 
 
 _SURROGATE = re.compile("[\udc80-\udcff]+")
+_REPLACED = re.compile("\ufffd")
 
 
 #: characters never written raw to a terminal: C0/C1 controls (ESC, BEL, NUL, ...), DEL, and the

@@ -464,3 +464,19 @@ def test_python_out_of_memory_while_parsing_is_a_memout(monkeypatch: pytest.Monk
     for insertion in (False, True):
         r = plan(FIX / "infinite-po-domain.hddl", FIX / "infinite-po.hddl", insertion=insertion)
         assert r.status is PlanStatus.MEMOUT and r.message == "out of memory while parsing"
+
+
+@pytest.mark.parametrize("encoding", ["latin-1", "utf-16"])
+def test_decoding_a_file_of_bad_bytes_stops_at_the_limit(tmp_path: Path, encoding: str) -> None:
+    """Reading is inside the limits too: the bytes that are not valid in the file's encoding
+    are collected one by one, and that loop reports to the limits in force."""
+    path = tmp_path / "d.hddl"
+    text = "(define (domain d) " + "; caf\xe9\n" * 10_000 + ")"
+    data = text.encode("latin-1") if encoding == "latin-1" else text.encode("utf-16").replace(
+        "\xe9".encode("utf-16-le"), b"\x00\xd8")  # a lone surrogate: U+FFFD when decoded
+    path.write_bytes(data)
+    lim = AtLoop("hddl/source.py", "decode")
+    with pytest.raises(Stop):
+        hddl.load(path, limits=lim)
+    assert lim.calls == 1
+    assert len(hddl.load(path).source.invalid) == 10_000  # without limits: every one kept
