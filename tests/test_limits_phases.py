@@ -182,6 +182,7 @@ def test_parsing_under_limits_changes_nothing(files: dict[str, Path]) -> None:
         ("error", "parsing/lexer.py", "_lex_in_slabs"),  # Lark's driver on the form with the error
         ("error", "parsing/recovery.py", "_parse"),  # the repairs tried
         ("controls", "parsing/core.py", "_character_errors"),
+        ("domain", "parsing/core.py", "attach_comments"),
     ],
 )
 def test_each_loop_of_the_parser_stops_at_the_limit(

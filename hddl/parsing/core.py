@@ -1064,7 +1064,10 @@ def attach_comments(
     attached: dict[int, list[str]] = {}
     di = 0
     nd = len(decls)
-    for offset, raw in comments:
+    limits = budget()
+    for c, (offset, raw) in enumerate(comments, 1):
+        if limits is not None and not c % EVERY:
+            limits.work(EVERY)
         text = _comment_text(raw)
         if offset < head_end or (
             not attached and di == 0 and source.line_col(offset)[0] == source.line_col(head_end)[0]

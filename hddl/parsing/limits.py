@@ -15,7 +15,8 @@ reads the clock and the memory every 4,096 tokens), and a limit that is hit rais
 * the split into top-level forms, once per form, and its running depth of parentheses,
   every :data:`EVERY` × 16 tokens;
 * the search for characters that cannot be in a name, every :data:`SCAN_CHUNK` characters;
-* error recovery (:mod:`.recovery`), once per repair tried.
+* error recovery (:mod:`.recovery`), once per repair tried;
+* attaching the comments to the declarations, every :data:`EVERY` comments.
 
 With no limits in force (a plain ``hddl.parse_domain``) each of these is one ``None`` test per
 loop, not per token: the hot loops run in slabs of :data:`EVERY` tokens only when a budget is
