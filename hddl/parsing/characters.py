@@ -11,6 +11,7 @@ from .. import codes
 from ..diagnostics import Diagnostic
 from ..source import UNSAFE, Source, printable
 from .lexer import Tokens
+from .limits import EVERY, budget, search_in_slabs
 
 __all__ = ["character_errors", "encoding_errors"]
 
@@ -55,12 +56,15 @@ def character_errors(source: Source, tokens: Tokens) -> list[Diagnostic]:
     division operator): it cannot be a name, printed safely or passed to a planner.  The text is
     searched once; words are looked up only where such a character is."""
     text = source.text
-    if not _NAME_UNSAFE.search(text):
+    if not search_in_slabs(_NAME_UNSAFE, text):
         return []
     starts, values = tokens.starts, tokens.values
     out: list[Diagnostic] = []
     flagged: set[int] = set()
-    for m in _NAME_UNSAFE.finditer(text):
+    limits = budget()
+    for c, m in enumerate(_NAME_UNSAFE.finditer(text), 1):
+        if limits is not None and not c % EVERY:
+            limits.work(EVERY)
         k = bisect_left(starts, m.start() + 1) - 1
         if k < 0 or k in flagged or not (starts[k] <= m.start() < starts[k] + len(values[k])):
             continue  # in a comment or between words (snippets show it escaped)

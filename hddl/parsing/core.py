@@ -36,6 +36,7 @@ from .driver import Driver, NoParse
 from .grammar import START_RULES as START_RULES  # where it was defined before
 from .grammar import grammar_text
 from .lexer import MAX_SPELLING_WARNINGS, Block, BlockLexer, Tok, Tokens, panda_spellings, tokenize
+from .limits import EVERY, Budget, aged_on_stop, budget
 from .recovery import name_unnamed, recover_declaration
 from .tables import Tables
 from .transform import Builder, Section
@@ -440,6 +441,7 @@ class _Reader:
         #: index of a ')' that closed (define ...) with top-level forms after it
         early_close: int | None = None
         eof_reported = False
+        limits = budget()
         while i < n:
             v = values[i]
             if v == ")":
@@ -495,6 +497,8 @@ class _Reader:
                 i += 1
                 continue
             j, close, stop_reason, deep = self.scan_form(i, top)
+            if limits is not None:
+                limits.work(j - i)
             if deep >= 0:
                 self.too_deep.add(i)
                 self.add(
@@ -582,10 +586,7 @@ class _Reader:
         # closing ')' found by list.index; the token loop below only where a form is left
         # open, nested too deep or unclosed
         if self._depth is None:
-            self._depth = list(accumulate(map(_DELTA.get, values, repeat(0))))
-            lowered = map(str.lower, values)
-            self._tops = [k for k in compress(range(n), map(_ALL_TOP.__contains__, lowered))
-                          if k and values[k - 1] == "("]
+            self._depth, self._tops = _depth_and_tops(values, budget())
         running = self._depth
         tops = self._tops
         assert tops is not None
@@ -601,7 +602,13 @@ class _Reader:
         depth = 0
         deep = -1
         j = i
+        limits = budget()
+        due = n if limits is None else j + EVERY
         while j < n:
+            if j >= due:  # a form left open or nested too deep: read token by token
+                assert limits is not None
+                limits.work(EVERY)
+                due = j + EVERY
             w = values[j]
             if w == "(":
                 if depth and j + 1 < n and values[j + 1].lower() in _ALL_TOP and values[j + 1][:1] == ":":
@@ -693,6 +700,29 @@ class _Reader:
         return None
 
 
+def _depth_and_tops(values: list[str], limits: Budget | None) -> tuple[list[int], list[int]]:
+    """The running depth of parentheses after each token, and the indices of the top-level
+    keywords that follow a "(": one pass at C speed, or, with limits in force, one per slab
+    of tokens, each reported (a whole 10 MB file takes a second)."""
+    n = len(values)
+    step = n if limits is None else EVERY * 16
+    depth: list[int] = []
+    tops: list[int] = []
+    d = 0
+    for a in range(0, n, step):
+        chunk = values if step >= n else values[a : a + step]
+        part = list(accumulate(map(_DELTA.get, chunk, repeat(0)), initial=d))
+        del part[0]
+        d = part[-1]
+        depth += part
+        lowered = map(str.lower, chunk)
+        tops += [k for k in compress(range(a, a + len(chunk)), map(_ALL_TOP.__contains__, lowered))
+                 if k and values[k - 1] == "("]
+        if limits is not None:
+            limits.work(len(chunk))
+    return depth, tops
+
+
 _DECL_KIND: dict[type, str] = {A.Task: "task", A.Method: "method", A.Action: "action"}
 _KIND_WORD = {"domain": "domain", "problem": "problem", "tasks": "task file (define (tasks ...))"}
 
@@ -769,7 +799,7 @@ def parse_source(
     made = parser()
     builder = made.builder
     diagnostics: list[Diagnostic] = encoding_errors(source)
-    with paused_gc():
+    with paused_gc(), aged_on_stop():
         tokens = tokenize(source.text)
         diagnostics.extend(character_errors(source, tokens))
         with _LOCK:

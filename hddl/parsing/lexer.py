@@ -36,6 +36,8 @@ else:  # the same classes, their methods compiled once for all (see hddl.frozen)
 
 __all__ = ["TOKEN_RE", "Block", "BlockLexer", "Tok", "TokenLexer", "Tokens", "tokenize"]
 
+from .limits import EVERY, TEXT_CHUNK, Budget, budget
+
 #: a '-' glued to the word after it (``?x -Type``) and a '=' glued to a variable (``(=?x ?y)``)
 #: are tokens of their own, as in PANDA's lexer (``src/hddl-token.l``: '-' and '=' are
 #: single-character tokens and no name or variable starts with them); a negative number
@@ -92,16 +94,22 @@ def tokenize(text: str) -> Tokens:
     The per-token work runs in C: one ``findall`` of "whitespace + token" pieces, their end
     offsets by ``accumulate``, the tokens by ``str.lstrip``.
     """
-    pieces = _PIECE_RE.findall(text)
-    ends = list(accumulate(map(len, pieces)))
-    values = list(map(str.lstrip, pieces, repeat(_SPACE)))
-    starts = list(map(sub, ends, map(len, values)))
+    limits = budget()
+    if limits is None or len(text) <= TEXT_CHUNK:
+        pieces = _PIECE_RE.findall(text)
+        ends = list(accumulate(map(len, pieces)))
+        values = list(map(str.lstrip, pieces, repeat(_SPACE)))
+        starts = list(map(sub, ends, map(len, values)))
+    else:
+        values, starts = _chunked(text, limits)
     comments: list[tuple[int, str]] = []
     if ";" in text:
         keep_v: list[str] = []
         keep_s: list[int] = []
         last = 0
-        for m in _COMMENT_RE.finditer(text):
+        for c, m in enumerate(_COMMENT_RE.finditer(text), 1):
+            if limits is not None and not c % EVERY:
+                limits.work(EVERY)
             k = bisect_left(starts, m.start(), last)
             if k < len(starts) and starts[k] == m.start():
                 keep_v.extend(values[last:k])
@@ -115,6 +123,43 @@ def tokenize(text: str) -> Tokens:
     # whitespace after the last token is matched by no piece; a lone trailing piece of pure
     # whitespace cannot occur (every piece ends with a token)
     return Tokens(values, starts, comments)
+
+
+#: where a chunk of the text may end: a character that ends any word (a ";" starts a comment)
+_DELIMITER = re.compile(r"[\s();\ufeff]")
+
+
+def _chunked(text: str, limits: Budget) -> tuple[list[str], list[int]]:
+    """The tokens of ``text`` (values, starts) as :func:`tokenize` finds them, split a chunk
+    of about :data:`TEXT_CHUNK` characters at a time, each reported to ``limits``.
+
+    A chunk ends before a delimiter (whitespace or a parenthesis: no token spans one, and the
+    lookaheads of :data:`_GLUED` see one there either way), or at the end of its line when a
+    ``;`` before it on that line opened a comment (a comment ends at the newline only)."""
+    values: list[str] = []
+    starts: list[int] = []
+    n = len(text)
+    a = 0
+    while a < n:
+        b = a + TEXT_CHUNK
+        line = text.rfind("\n", a, b) + 1 or a  # a is never inside a comment
+        if b >= n:
+            b = n
+        elif text.find(";", line, b) >= 0:
+            nl = text.find("\n", b)
+            b = n if nl < 0 else nl
+        else:
+            m = _DELIMITER.search(text, b)
+            b = n if m is None else m.start()
+        pieces = _PIECE_RE.findall(text, a, b)
+        ends = list(accumulate(map(len, pieces), initial=a))
+        del ends[0]
+        vals = list(map(str.lstrip, pieces, repeat(_SPACE)))
+        values += vals
+        starts += map(sub, ends, map(len, vals))
+        limits.work(len(vals))
+        a = b
+    return values, starts
 
 
 @dataclass(slots=True)
@@ -169,8 +214,27 @@ class BlockLexer:
 
     def lex(self, lexer_state: LexerState, parser_state: Any) -> Iterator[Any]:
         block = cast(Block, lexer_state.text)
-        toks = block.tokens
+        limits = budget()
+        if limits is None:
+            return self._lex(block, block.lo, block.hi, parser_state)
+        return self._lex_in_slabs(block, parser_state, limits)
+
+    def _lex_in_slabs(self, block: Block, parser_state: Any, limits: Budget) -> Iterator[Any]:
+        """The tokens of :meth:`_lex`, made and handed out a slab of :data:`EVERY` × 4 at a
+        time, each reported to ``limits`` (a form of millions of tokens with a syntax error
+        is read by Lark's driver too)."""
         lo, hi = block.lo, block.hi
+        step = EVERY * 4
+        for a in range(lo, hi, step):
+            b = min(hi, a + step)
+            yield from self._lex(block, a, b, parser_state, last=b == hi)
+            limits.work(b - a)
+        if hi <= lo:
+            yield from self._lex(block, lo, hi, parser_state)
+
+    def _lex(self, block: Block, lo: int, hi: int, parser_state: Any, *, last: bool = True) -> Iterator[Any]:
+        """Tokens ``lo..hi`` of ``block``; then, if ``last``, its synthetic ')'s."""
+        toks = block.tokens
         vals = toks.values[lo:hi]
         starts = toks.starts[lo:hi]
         get = self.type_cache.get
@@ -197,6 +261,8 @@ class BlockLexer:
             pos = i + 1
         if pos < len(out):
             yield from out[pos:]
+        if not last:
+            return
         block.index = hi
         at = block.close_at
         for _ in range(block.close):
@@ -263,7 +329,7 @@ def panda_spellings(text: str, tokens: Tokens) -> list[tuple[int, str, str]]:
     numbers = False
     for v in words:
         c = v[0]
-        if c in "()":
+        if c in "()" or "\ufffd" in v:  # (bytes that are no UTF-8 have their own H040)
             continue
         if c == ":":
             low = v.lower()

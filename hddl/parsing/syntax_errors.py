@@ -18,6 +18,7 @@ from lark.exceptions import UnexpectedToken
 from ..source import Source
 from .core import _ITEM_RULE, TOP_LEVEL
 from .lexer import Block, Tok, tokenize
+from .limits import Stop
 
 if TYPE_CHECKING:  # pragma: no cover
     from .core import _Reader
@@ -262,6 +263,8 @@ def example_label(e: UnexpectedToken, start: str, lark: Lark, builder: Builder) 
 
     try:
         label = e.match_examples(parse_example, examples, token_type_match_fallback=True)
+    except Stop:
+        raise  # a limit of the run
     except Exception:  # pragma: no cover - a broken example must not hide the real error
         label = None
     _EXAMPLE_CACHE[key] = label
@@ -277,6 +280,8 @@ def _accepts(e: UnexpectedToken) -> set[str]:
             got = {t for t in ip.accepts() if t != "$END"}
             if got:
                 return got
+        except Stop:
+            raise  # a limit of the run
         except Exception:  # pragma: no cover - fall back to the table's view
             pass
     return set(e.expected)

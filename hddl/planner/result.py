@@ -119,16 +119,26 @@ GROUNDING_FAILURES: tuple[type[BaseException], ...] = _grounding_errors()
 def parsing_stopped(outcome: str, stats: PlanStats, started: float,
                     memory_mb: float | None) -> PlanResult:
     """The result of a run that hit its deadline or memory budget (``outcome``: the
-    :class:`~hddl.planner.limits.Stop` outcome) while parsing the files it was given; the
-    parser is not interrupted, so this is checked when it returns."""
+    :class:`~hddl.planner.limits.Stop` outcome) while reading or parsing the files it was
+    given (the parser stops inside the loop that was running, see :mod:`hddl.parsing.limits`)."""
+    return stopped_while(outcome, "parsing", stats, started, memory_mb)
+
+
+def stopped_while(outcome: str, phase: str, stats: PlanStats, started: float,
+                  memory_mb: float | None) -> PlanResult:
+    """The TIMEOUT or MEMOUT result (``outcome``: ``timeout``, ``memout``, or ``oom`` when
+    Python ran out of memory) of a run stopped in ``phase`` (``"parsing"``, ``"building the
+    goal problem"``), with the time spent (``started``: its ``time.monotonic()``)."""
     import time
 
     stats.time_total = time.monotonic() - started
+    if outcome == "oom":
+        return PlanResult(PlanStatus.MEMOUT, message=f"out of memory while {phase}", stats=stats)
     if outcome == "memout":
         limit = f"{memory_mb:g} MiB" if memory_mb is not None else "the memory limit"
         return PlanResult(PlanStatus.MEMOUT, message=f"memory limit of {limit} exceeded while "
-                          "parsing", stats=stats)
-    return PlanResult(PlanStatus.TIMEOUT, message="timeout while parsing", stats=stats)
+                          f"{phase}", stats=stats)
+    return PlanResult(PlanStatus.TIMEOUT, message=f"timeout while {phase}", stats=stats)
 
 
 def grounding_failed(exc: BaseException, stats: PlanStats, started: float,
