@@ -45,6 +45,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from lark import Lark
     from lark.exceptions import UnexpectedToken
+
+    from .lark_fallback import LarkDriver
 else:  # the same classes, their methods compiled once for all (see hddl.frozen)
     from ..frozen import dataclass
 
@@ -106,18 +108,28 @@ class Parser:
 
     ``origin`` says where the tables came from: ``"cache"`` (read back), ``"built"`` (taken
     from Lark's parser and stored), ``"built-unstored"`` (the cache could not be written),
-    ``"built-nocache"`` (the cache is off), ``"lark"`` (:meth:`from_lark`).
+    ``"built-nocache"`` (the cache is off), ``"lark"`` (:meth:`from_lark`), ``"lark-only"``
+    (no tables: the driver cannot run on the installed Lark, so :attr:`driver` is Lark's own
+    parser, see :mod:`hddl.parsing.lark_fallback`).
     """
 
     __slots__ = ("_grammar", "_lark", "builder", "driver", "lexer", "origin", "tables")
 
-    def __init__(self, tables: Tables, builder: Builder, origin: str, *, lark: Lark | None = None,
+    def __init__(self, tables: Tables | None, builder: Builder, origin: str, *, lark: Lark | None = None,
                  grammar: str | None = None) -> None:
         self.tables = tables
         self.builder = builder
         self.origin = origin
-        self.lexer = BlockLexer(tables.keywords)
-        self.driver = Driver(tables, tables.callbacks(builder), self.lexer, builder)
+        self.driver: Driver | LarkDriver
+        if tables is None:
+            from .lark_fallback import LarkDriver, lark_keywords
+
+            assert lark is not None, "a parser without tables runs on Lark's parser"
+            self.lexer = BlockLexer(lark_keywords(lark))
+            self.driver = LarkDriver(lark)
+        else:
+            self.lexer = BlockLexer(tables.keywords)
+            self.driver = Driver(tables, tables.callbacks(builder), self.lexer, builder)
         self._lark = lark
         self._grammar = grammar
 
@@ -156,15 +168,19 @@ def _load_parser() -> Parser:
             except Exception:  # a file of an unknown shape: built again below, and replaced
                 pass
     from .lark_build import build_lark
+    from .lark_fallback import driver_tables, warn_fallback
 
     lark, _origin = build_lark(builder, grammar=grammar)
-    made = Parser.from_lark(lark, builder)
-    made._grammar = grammar
+    tables, problem = driver_tables(lark, builder)
+    if tables is None:  # a Lark whose internals the tables are not known to be read from
+        warn_fallback(problem)
+        return Parser(None, builder, "lark-only", lark=lark, grammar=grammar)
+    made = Parser(tables, builder, "built", lark=lark, grammar=grammar)
     if ident is None:
         made.origin = "built-nocache"
         return made
     try:
-        cache.write_tables(ident, made.tables.data())
+        cache.write_tables(ident, tables.data())
         made.origin = "built"
     except (OSError, Unstorable):  # read-only or full disk; a Lark of a new shape
         made.origin = "built-unstored"
@@ -176,7 +192,7 @@ def parser() -> Parser:
     taken from Lark's parser and stored there).
 
     >>> p = parser()
-    >>> p.origin in ("cache", "built", "built-unstored", "built-nocache"), p is parser()
+    >>> p.origin in ("cache", "built", "built-unstored", "built-nocache", "lark-only"), p is parser()
     (True, True)
     """
     global _PARSER
@@ -241,7 +257,7 @@ class _Reader:
         return self.parser.lark
 
     @property
-    def driver(self) -> Driver:
+    def driver(self) -> Driver | LarkDriver:
         return self.parser.driver
 
     @property

@@ -319,7 +319,7 @@ def _filter_source(rules: list[tuple[int, int, str, bool, Spec]]) -> str:
 # ------------------------------------------------------------------------------ the cache key
 
 #: the modules whose code decides what the tables hold (their bytes are part of the identity)
-_CODE = ("tables.py", "lark_build.py")
+_CODE = ("tables.py", "lark_build.py", "lark_fallback.py")
 
 
 def identity(grammar: str, callback_names: list[str]) -> str | None:
