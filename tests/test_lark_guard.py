@@ -144,8 +144,9 @@ def _fault_files() -> list[Path]:
     corpora = os.environ.get("HDDL_CORPORA")
     if corpora:
         root = Path(corpora) if Path(corpora).is_absolute() else ROOT / corpora
-        files += sorted(root.glob("ipc2020/*/*/domains/*/domain.hddl"))[:2]
-        files += sorted(root.glob("ipc2020/*/*/domains/*/problems/*.hddl"))[:1]
+        files += sorted(root.glob("ipc2020/*/*/domain.hddl"))[:2]
+        depots = root / "ipc2020" / "total-order" / "Depots"
+        files += [depots / "domain.hddl", depots / "p01.hddl"] if (depots / "p01.hddl").is_file() else []
     return files
 
 
