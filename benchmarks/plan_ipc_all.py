@@ -3,7 +3,8 @@
 Usage::
 
     python benchmarks/plan_ipc_all.py [--per-domain N] [--only TEXT] [--timeout 60] [--jobs 2]
-                                      [--memory-mb 4000] [--max-nodes N] [--out RESULTS.json]
+                                      [--clock wall|cpu] [--memory-mb 4000] [--max-nodes N]
+                                      [--out RESULTS.json]
 
 The set: every problem of every domain of ``$HDDL_CORPORA/ipc2020`` (default
 ``../shared/corpora`` beside the checkout), ``total-order/`` and ``partial-order/``, or the first
@@ -14,7 +15,13 @@ per problem, else over the domain's ``domain.hddl``.  Problems listed in
 
 Each problem is one unit of :mod:`vision2htn.executors` (``LocalExecutor``: ``--jobs`` worker
 processes, a hard limit per unit of ``--timeout`` + 90 s that kills the worker, a worker that
-dies run once more and then reported lost).  In the worker, the address space is capped at
+dies run once more and then reported lost).  ``--clock cpu`` makes ``--timeout`` CPU seconds
+of the worker (``hddl.plan(..., clock="cpu")``): on a loaded, shared machine the planner's
+verdicts are then the ones an idle machine gives, and the unit's hard limit, which is wall
+time, becomes ``LOAD_FACTOR`` times ``--timeout`` + 90 s, so a worker that waits for a core
+is not killed before its CPU time is used up.  Problems run by rank: the first problem of
+every domain, then the second of every domain, and so on, so a run stopped early has covered
+the first k of every domain (plus the next of some), not all of a few domains.  In the worker, the address space is capped at
 ``--memory-mb`` above the worker's own size (so one huge grounding fails to allocate, reported
 ``memout``, instead of taking the machine down).  The
 worker parses the files, calls ``hddl.plan(domain, problem, timeout=T)``, verifies every plan
@@ -28,10 +35,13 @@ this script runs so; PANDA's chain, which has only a clock, then gets 60 s).
 
 Output: a Markdown table per track and domain (tried, solved, verified by ``hddl.verify`` and by
 ``pandaPIparser``, timeouts, memouts, unsolvable, errors, missing, median and maximum planner time of the
-solved problems, PANDA's chain) and totals.  ``--out`` keeps the rows as JSON, written
+solved problems — in CPU seconds of the planner with ``--clock cpu``, else wall seconds —,
+PANDA's chain) and totals.  ``--out`` keeps the rows as JSON, written
 atomically after every problem; a second run with the same ``--out`` skips the problems already
 in it, so a long run can be interrupted and continued (``--per-domain 2`` after
-``--per-domain 1`` runs only the second problems).  Exit status 0 when every plan found was
+``--per-domain 1`` runs only the second problems); it must use the same ``--clock`` (rows of
+two clocks are not mixed in one table).  Each run record keeps the clock and the load average
+when the run started and when it ended.  Exit status 0 when every plan found was
 verified by ``hddl.verify`` (and by ``pandaPIparser`` where it gave a verdict).
 """
 
@@ -53,6 +63,11 @@ from _machine import machine
 TRACKS = ("total-order", "partial-order")
 #: seconds a unit may run past the planner's own timeout (parsing, verification, PANDA)
 SLACK = 90.0
+#: with ``--clock cpu``, the unit's wall-clock limit is this many times the CPU limit (plus
+#: SLACK): a worker that gets a sixth of a core (a load of 12 on 2 cores) still uses its
+#: CPU time up before it is killed
+LOAD_FACTOR = 6.0
+CLOCKS = ("wall", "cpu")
 NOT_INSTALLED = "not installed"
 
 
@@ -204,8 +219,10 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     domain_path, problem_path = Path(job["domain"]), Path(job["problem"])
     timeout = float(job["timeout"])
     max_nodes = job.get("max_nodes")
+    clock = str(job.get("clock") or "wall")
     row: dict[str, Any] = {"status": "error", "time": None, "time_ground": None, "length": None,
-                           "verified": None, "panda_verified": None, "message": ""}
+                           "verified": None, "panda_verified": None, "message": "",
+                           "clock": clock, "cpu_time": None}
     try:
         t0 = time.perf_counter()
         d = hddl.parse_domain(domain_path)
@@ -223,8 +240,10 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
         # address-space cap stays as the backstop for what the budget does not watch
         # (verification, parsing) — MemoryError -> MEMOUT
         budget = float(job["memory_mb"]) if job.get("memory_mb") else None
+        c0 = time.process_time()
         r = hddl.plan(d, p, timeout=timeout if timeout > 0 or not max_nodes else None,
-                      memory_mb=budget, max_nodes=max_nodes or None)
+                      memory_mb=budget, max_nodes=max_nodes or None, clock=clock)
+        row["cpu_time"] = time.process_time() - c0
     except Exception as exc:
         row.update(_failure(exc, "plan"))
         return row
@@ -280,10 +299,16 @@ def write_rows(path: Path, rows: list[dict[str, Any]], runs: list[dict[str, Any]
 _ERRORS = ("error", "killed", "lost", "failed")
 
 
+def _time(row: dict[str, Any]) -> float | None:
+    """The planner's time on a row in the seconds of the run's clock (CPU or wall)."""
+    t = row.get("cpu_time") if row.get("clock") == "cpu" else row.get("time")
+    return None if t is None else float(t)
+
+
 def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     tried = [r for r in rows if r["status"] != "missing"]
     solved = [r for r in tried if r["status"] == "solved"]
-    times = [float(r["time"]) for r in solved if r.get("time") is not None]
+    times = [t for t in map(_time, solved) if t is not None]
     panda_states = {r.get("panda_status") for r in tried}
     return {
         "tried": len(tried),
@@ -309,8 +334,9 @@ def _cell_time(t: float | None) -> str:
 
 def table(rows: list[dict[str, Any]]) -> str:
     """The Markdown table: one line per track and domain, a total per track, a grand total."""
+    unit = "CPU s" if any(r.get("clock") == "cpu" for r in rows) else "s"
     head = ("| track | domain | tried | solved | verified (hddl) | verified (pandaPIparser) "
-            "| timeouts | memouts | unsolvable | errors | missing | median s | max s "
+            f"| timeouts | memouts | unsolvable | errors | missing | median {unit} | max {unit} "
             "| PANDA chain solved |\n"
             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     lines = [head]
@@ -339,6 +365,17 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def by_rank(chosen: list[Problem]) -> list[Problem]:
+    """``chosen`` (in :func:`problems` order) reordered by rank in its domain: every domain's
+    first problem, then every domain's second, ...; within a rank in the listing's order."""
+    rank: dict[tuple[str, str], int] = {}
+    ranked: list[tuple[int, int, Problem]] = []
+    for i, item in enumerate(chosen):
+        k = rank[(item.track, item.domain_name)] = rank.get((item.track, item.domain_name), -1) + 1
+        ranked.append((k, i, item))
+    return [item for _, _, item in sorted(ranked, key=lambda t: (t[0], t[1]))]
+
+
 def _problem_row(item: Problem) -> dict[str, Any]:
     return {"key": item.key, "track": item.track, "domain": item.domain_name,
             "file": item.problem.name, "domain_file": item.domain.name}
@@ -357,11 +394,16 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
     record = {**machine(), "command": " ".join(["python", "benchmarks/plan_ipc_all.py",
                                                  *sys.argv[1:]]) if args.argv is None else
               "main(" + repr(args.argv) + ")", "jobs": args.jobs, "timeout": args.timeout,
-              "memory_mb": args.memory_mb,
+              "memory_mb": args.memory_mb, "clock": args.clock,
               **({"max_nodes": args.max_nodes} if args.max_nodes else {})}
+    other = sorted({str(r.get("clock") or "wall") for r in old_rows if r["status"] != "missing"}
+                   - {args.clock})
+    if other:
+        raise ValueError(f"its rows were planned with --clock {other[0]}, not --clock "
+                         f"{args.clock}: continue with that clock or use another --out")
     runs.append(record)
     todo: list[Problem] = []
-    for item in chosen:
+    for item in by_rank(chosen):
         if item.key in done:
             continue
         if item.missing:
@@ -378,17 +420,18 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
         write_rows(args.out, rows, runs)
     # without a deadline the unit's hard limit only guards against a hang: the budget at 200
     # expansions a second (machines do tens of thousands), at least 15 minutes
-    limit = (args.timeout if args.timeout > 0 or not args.max_nodes
+    limit = (args.timeout * (LOAD_FACTOR if args.clock == "cpu" else 1.0)
+             if args.timeout > 0 or not args.max_nodes
              else max(900.0, args.max_nodes / 200)) + SLACK
     units = [Unit(index=i, payload={"domain": str(item.domain), "problem": str(item.problem),
                                      "timeout": args.timeout, "memory_mb": args.memory_mb,
-                                     "max_nodes": args.max_nodes},
+                                     "max_nodes": args.max_nodes, "clock": args.clock},
                   limit=limit)
              for i, item in enumerate(todo)]
 
     def on_outcome(unit: Unit[Any], outcome: Outcome[Any]) -> None:
         item = todo[unit.index]
-        row = _problem_row(item)
+        row = {**_problem_row(item), "clock": args.clock}
         if outcome.kind is OutcomeKind.DONE and isinstance(outcome.value, dict):
             row.update(outcome.value)
         else:
@@ -398,7 +441,8 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
         done[item.key] = row
         ver = {True: "yes", False: "NO", None: "-"}[row.get("verified")]
         t = _cell_time(row.get("time"))
-        print(f"{item.key}: {row['status']} {t} s, verified {ver}, "
+        cpu = _cell_time(row.get("cpu_time"))
+        print(f"{item.key}: {row['status']} {t} s (CPU {cpu} s), verified {ver}, "
               f"pandaPIparser {row.get('panda_verified') or '-'}", file=sys.stderr, flush=True)
         if args.out:
             write_rows(args.out, rows, runs)
@@ -424,6 +468,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-nodes", type=int, default=None, metavar="N",
                     help="search budget per problem (planner expansions; node-limit when used up)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--clock", choices=CLOCKS, default="wall",
+                    help="what --timeout counts: wall time (default) or the worker's CPU time "
+                    "(cpu: verdicts independent of the machine's load)")
     ap.add_argument("--memory-mb", type=float, default=4000.0,
                     help="memory bound per worker in MiB (default 4000; 0: none)")
     ap.add_argument("--out", type=Path, default=None, help="keep the rows as JSON; resume from it")

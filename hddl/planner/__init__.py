@@ -21,7 +21,7 @@ from ..ast import Decomposition, Domain, Plan, PlanStep, Problem
 from ..diagnostics import ParseError
 from ..runtime import paused_gc
 from .grounding import GroundModel, ground
-from .limits import INF, Limits
+from .limits import INF, Limits, clock_named
 from .result import (
     GROUNDING_FAILURES,
     Insertion,
@@ -58,6 +58,7 @@ def plan(
     insertion: bool = False,
     max_insertions: int | None = None,
     max_nodes: int | None = None,
+    clock: str = "wall",
 ) -> PlanResult:
     """Solve ``problem`` over ``domain`` within ``timeout`` seconds (grounding included).
 
@@ -72,6 +73,12 @@ def plan(
     no deadline; the portfolio then shares expansions instead of CPU time, so with
     ``max_nodes`` a run is the same on every machine — what tests should use.  Never raises
     for bad input: the status is ERROR with a message.
+
+    ``clock`` is what ``timeout`` counts: ``"wall"`` (elapsed time, the default) or ``"cpu"``
+    (the CPU time of this process, :func:`time.process_time`), which does not run while the
+    process waits for a core, so on a loaded machine the verdict is the one an idle machine
+    gives — what a benchmark or study on a shared machine wants.  The statistics' times stay
+    elapsed times.
 
     ``insertion=True`` plans with task insertion (TIHTN): besides the actions the hierarchy
     produces, any action may be inserted anywhere; the plan found inserts the fewest (at most
@@ -97,8 +104,9 @@ def plan(
                 memory_mb=memory_mb,
                 max_insertions=max_insertions,
                 max_nodes=max_nodes,
+                clock=clock,
             )
-        return _plan(domain, problem, timeout, memory_mb, search, max_nodes)
+        return _plan(domain, problem, timeout, memory_mb, search, max_nodes, clock)
 
 
 def _plan(
@@ -108,6 +116,7 @@ def _plan(
     memory_mb: float | None,
     search: str,
     max_nodes: int | None,
+    clock: str = "wall",
 ) -> PlanResult:
     t0 = time.monotonic()
     stats = PlanStats(search=search)
@@ -115,8 +124,12 @@ def _plan(
         return PlanResult(
             PlanStatus.ERROR, message=f"unknown search {search!r} (one of {', '.join(SEARCHES)})"
         )
-    deadline = INF if timeout is None else t0 + max(0.0, float(timeout))
-    limits = Limits(deadline, memory_mb, max_nodes)
+    try:
+        now = clock_named(clock)
+    except ValueError as exc:
+        return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
+    deadline = INF if timeout is None else now() + max(0.0, float(timeout))
+    limits = Limits(deadline, memory_mb, max_nodes, clock=now)
     try:
         d = _load(domain, "domain")
         p = _load(problem, "problem")
@@ -171,7 +184,8 @@ def _plan(
     }.get(res.outcome, PlanStatus.TIMEOUT)
     message = {
         PlanStatus.UNSOLVABLE: "no plan exists (the search space was exhausted)",
-        PlanStatus.TIMEOUT: f"no plan found within {timeout:g} s" if timeout is not None else "",
+        PlanStatus.TIMEOUT: f"no plan found within {timeout:g} s{_of(clock)}"
+        if timeout is not None else "",
         PlanStatus.MEMOUT: f"memory limit of {memory_mb:g} MiB exceeded while searching"
         if memory_mb is not None else "out of memory while searching",
         PlanStatus.NODE_LIMIT: f"no plan found within {max_nodes} expansions",
@@ -179,6 +193,11 @@ def _plan(
     if status is PlanStatus.TIMEOUT and res.note:
         message = res.note
     return PlanResult(status, message=message, stats=stats)
+
+
+def _of(clock: str) -> str:
+    """What a time limit counts, said after its seconds: nothing for wall time."""
+    return " of CPU time" if clock == "cpu" else ""
 
 
 def build_plan(model: GroundModel, ops: list[Op], total_order: bool) -> Plan:

@@ -16,6 +16,7 @@ wrapper is added.
 Example::
 
     hddl plan domain.hddl p01.hddl --timeout 60 > p01.plan
+    hddl plan domain.hddl p01.hddl --timeout 60 --clock cpu   # 60 s of CPU time, load or not
     hddl plan domain.hddl p01.hddl --insert 3
     hddl plan examples/blocksworld/domain.hddl examples/blocksworld/problems/basic/reverse-three.pddl \
         --tasks examples/blocksworld/tasks.pddl
@@ -51,6 +52,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--timeout", type=float, default=60.0, help="seconds, grounding included (default 60)"
+    )
+    parser.add_argument(
+        "--clock", choices=("wall", "cpu"), default="wall",
+        help="what --timeout counts: elapsed time (wall, the default) or this process's CPU time "
+        "(cpu: the verdict does not depend on the machine's load; embedded planner only)",
     )
     parser.add_argument(
         "--format", choices=("ipc", "json"), default="ipc", help="output format (default ipc)"
@@ -170,6 +176,10 @@ def run(args: argparse.Namespace) -> int:
     if args.planner == "panda" and insert is not None:
         print("hddl plan: error: --insert is for the embedded planner", file=sys.stderr)
         return 2
+    if args.planner == "panda" and args.clock != "wall":
+        print("hddl plan: error: --clock cpu is for the embedded planner (PANDA's chain is "
+              "limited in wall time)", file=sys.stderr)
+        return 2
     if args.planner == "panda":
         from ..backends import panda
 
@@ -184,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
             max_nodes=args.max_nodes,
             insertion=insert is not None,
             max_insertions=None if insert is None or insert < 0 else insert,
+            clock=args.clock,
         )
     if result.status is PlanStatus.ERROR:
         # the grounder's message starts with file:line:column when it has a location

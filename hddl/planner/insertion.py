@@ -53,7 +53,7 @@ from ..diagnostics import ParseError
 from .augment import ROOT, finish_plan, ground_with_all_actions, is_helper_method
 from .grounding import GroundModel
 from .heuristic import StateAware, min_actions
-from .limits import INF, Limits, Stop
+from .limits import INF, Limits, Stop, clock_named
 from .result import (
     GROUNDING_FAILURES,
     Insertion,
@@ -87,11 +87,13 @@ def plan_with_insertion(
     memory_mb: float | None = None,
     max_insertions: int | None = None,
     max_nodes: int | None = None,
+    clock: str = "wall",
 ) -> PlanResult:
     """Solve ``problem`` with the fewest inserted actions (at most ``max_insertions``; ``None``:
     no bound).  The result's ``insertions`` name each inserted action and where it runs; the
     plan's decomposition leaves the inserted steps out (they are reached from no root).
     ``max_nodes`` bounds the expansions (a machine-independent limit: NODE_LIMIT when used up).
+    ``clock``: what ``timeout`` counts, ``"wall"`` or ``"cpu"`` (as in :func:`hddl.plan`).
 
     >>> import hddl
     >>> d = hddl.parse_domain('''(define (domain d) (:predicates (p) (q))
@@ -107,8 +109,12 @@ def plan_with_insertion(
     stats = PlanStats(search="insertion")
     if max_insertions is not None and max_insertions < 0:
         return PlanResult(PlanStatus.ERROR, message="max_insertions must be 0 or more", stats=stats)
-    deadline = INF if timeout is None else t0 + max(0.0, float(timeout))
-    limits = Limits(deadline, memory_mb)
+    try:
+        now = clock_named(clock)
+    except ValueError as exc:
+        return PlanResult(PlanStatus.ERROR, message=str(exc), stats=stats)
+    deadline = INF if timeout is None else now() + max(0.0, float(timeout))
+    limits = Limits(deadline, memory_mb, clock=now)
     try:
         d = _load(domain, "domain")
         p = _load(problem, "problem")
@@ -189,7 +195,8 @@ def plan_with_insertion(
     if search.out_of_nodes:
         return PlanResult(PlanStatus.NODE_LIMIT, stats=stats, message=(
             f"no plan found within the node budget of {max_nodes} expansions{bound}"))
-    return PlanResult(PlanStatus.TIMEOUT, message=f"no plan found within {timeout:g} s{bound}",
+    cpu = " of CPU time" if clock == "cpu" else ""
+    return PlanResult(PlanStatus.TIMEOUT, message=f"no plan found within {timeout:g} s{cpu}{bound}",
                       stats=stats)
 
 
@@ -406,7 +413,7 @@ class _Search:
                 self.out_of_nodes = True
                 return "timeout"
             if limits.expanded & 0xF == 0:  # expansions of large networks are slow
-                limits.check(time.monotonic())
+                limits.check()
             self.layer = f
             if not inserting and not self._size(net) and model.goal_holds(state):
                 self.solution = self._path(i)

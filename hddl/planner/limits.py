@@ -7,6 +7,11 @@ three quarters of the memory budget are used.  A limit that is hit raises :class
 the outcome (``timeout``, ``memout``, ``node-limit``), so a phase never outlives the limit by
 more than 256 steps of its innermost loop (16 near the memory budget).
 
+The clock is :attr:`Limits.clock`: wall time (``time.monotonic``, the default) or the
+process's CPU time (``time.process_time``, all its threads; :data:`CLOCKS` names both), so on
+a loaded machine a deadline in CPU seconds gives the verdict an idle machine would.  The
+deadline is a value of that clock.
+
 The memory limit is a budget for the run, not a ceiling for the process: ``memory_mb`` is what
 the run may add to the resident memory in use when it starts (:attr:`Limits.memory_base`).
 What the caller holds — a notebook's data, the parse cache of an evaluation worker, memory an
@@ -32,8 +37,9 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 
-__all__ = ["INF", "Limits", "Stop", "resident_mb"]
+__all__ = ["CLOCKS", "INF", "Limits", "Stop", "clock_named", "resident_mb"]
 
 INF = float("inf")
 #: the clock is read every this many steps (a power of two minus one: a mask)
@@ -44,6 +50,22 @@ MEMORY_MASK = 0x3FF
 #: :data:`NEAR` of its memory budget, so the last stretch before the budget is short
 NEAR_MASK = 0xF
 NEAR = 0.75
+
+#: the clocks a deadline can be in: wall time, or the CPU time of this process (all threads,
+#: user and system; it does not advance while the process sleeps or waits for a core)
+CLOCKS: dict[str, Callable[[], float]] = {"wall": time.monotonic, "cpu": time.process_time}
+
+
+def clock_named(name: str) -> Callable[[], float]:
+    """The clock called ``name`` (``"wall"`` or ``"cpu"``); ValueError naming the choices.
+
+    >>> clock_named("cpu") is time.process_time
+    True
+    """
+    try:
+        return CLOCKS[name]
+    except KeyError:
+        raise ValueError(f"unknown clock {name!r} (one of {', '.join(CLOCKS)})") from None
 
 try:
     _PAGE_MB = os.sysconf("SC_PAGE_SIZE") / (1024.0 * 1024.0)
@@ -97,9 +119,12 @@ class Stop(Exception):
 
 
 class Limits:
-    """Deadline (a ``time.monotonic()`` value, ``INF`` for none), memory budget in MiB (what
+    """Deadline (a value of ``clock``, ``INF`` for none), memory budget in MiB (what
     the run may add to the resident memory in use when the ``Limits`` is made) and node budget
     (search expansions, table computations included) of one run.
+
+    ``clock`` is the clock the deadline is in (``time.monotonic``, the default, or
+    ``time.process_time``: see :data:`CLOCKS`); every phase reads the time through it.
 
     ``by_work`` is true when there is no deadline: the portfolio then shares expansions
     instead of CPU time, so the run — verdict, plan and node counts — is the same on every
@@ -111,13 +136,15 @@ class Limits:
     >>> lim.check_memory()  # far below the budget: no Stop
     """
 
-    __slots__ = ("_mask", "_near", "deadline", "expanded", "generated", "max_nodes",
+    __slots__ = ("_mask", "_near", "clock", "deadline", "expanded", "generated", "max_nodes",
                  "memory_base", "memory_mb", "steps")
 
     def __init__(
-        self, deadline: float = INF, memory_mb: float | None = None, max_nodes: int | None = None
+        self, deadline: float = INF, memory_mb: float | None = None, max_nodes: int | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.deadline = deadline
+        self.clock = clock
         self.memory_mb = memory_mb
         #: the resident memory (MiB) when the run started: the budget is on top of it
         self.memory_base = resident_mb() if memory_mb is not None else 0.0
@@ -136,8 +163,8 @@ class Limits:
         return self.deadline == INF
 
     def check(self, now: float | None = None) -> None:
-        """Raise ``timeout`` if the deadline has passed."""
-        if (time.monotonic() if now is None else now) > self.deadline:
+        """Raise ``timeout`` if the deadline has passed (``now``: a reading of :attr:`clock`)."""
+        if (self.clock() if now is None else now) > self.deadline:
             raise Stop("timeout")
 
     def memory_used(self) -> float:
@@ -171,7 +198,7 @@ class Limits:
         memory every 1,024 (every 16 near the budget)."""
         self.steps = n = self.steps + 1
         if not n & self._mask:
-            if not n & CLOCK_MASK and time.monotonic() > self.deadline:
+            if not n & CLOCK_MASK and self.clock() > self.deadline:
                 raise Stop("timeout")
             if self.memory_mb is not None and (self._near or not n & MEMORY_MASK):
                 self.check_memory()
@@ -185,7 +212,7 @@ class Limits:
         if self.max_nodes is not None and n > self.max_nodes:
             raise Stop("node-limit")
         if not n & self._mask:
-            if not n & CLOCK_MASK and time.monotonic() > self.deadline:
+            if not n & CLOCK_MASK and self.clock() > self.deadline:
                 raise Stop("timeout")
             if self.memory_mb is not None:
                 self.check_memory()

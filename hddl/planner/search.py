@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import heapq
 import itertools
-import time
 from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, TypeVar, Union
@@ -369,7 +368,7 @@ def _portfolio(
     by_work = limits.by_work
     while runs:
         name = min(runs, key=lambda n: (spent[n], n))
-        t = float(limits.expanded) if by_work else time.monotonic()
+        t = float(limits.expanded) if by_work else limits.clock()
         try:
             next(runs[name])
         except StopIteration as stop:
@@ -377,7 +376,7 @@ def _portfolio(
             if r.outcome != Outcome.BOUNDED:
                 return r, name
             del runs[name]
-        spent[name] += ((float(limits.expanded) if by_work else time.monotonic()) - t) / share.get(name, 1.0)
+        spent[name] += ((float(limits.expanded) if by_work else limits.clock()) - t) / share.get(name, 1.0)
     return SearchResult(Outcome.BOUNDED), names
 
 
@@ -471,7 +470,7 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
     to = model.total_order
     if not model.goal_possible or h[model.top] == INF:
         return SearchResult(Outcome.UNSOLVABLE, total_order=to, search=strategy)
-    if time.monotonic() > limits.deadline:
+    if limits.clock() > limits.deadline:
         return SearchResult(Outcome.TIMEOUT, total_order=to, search=strategy)
 
     def rep() -> _Rep[Any]:

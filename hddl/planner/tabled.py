@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import heapq
 import itertools
-import time
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -94,7 +93,7 @@ class Tables:
         self.depth = 0
         #: calls of fold and run, to read the clock every so often
         self.calls = 0
-        #: ``time.monotonic()`` at which the current slice ends (:class:`SliceOver`)
+        #: the time (of ``limits.clock``) at which the current slice ends (:class:`SliceOver`)
         self.slice_end = INF
 
     def check_clock(self) -> None:
@@ -104,7 +103,7 @@ class Tables:
             if self.calls > self.slice_end:
                 raise SliceOver
             return
-        now = time.monotonic()
+        now = self.limits.clock()
         self.limits.check(now)
         if now > self.slice_end:
             raise SliceOver
@@ -389,7 +388,7 @@ def tabled_search(
             # one slice; a slice that runs out leaves the method to be tried again, and the
             # finished table entries make the next try faster (its time doubles, so it ends)
             if tables.slice_end == INF:
-                tables.slice_end = (tables.calls if by_work else time.monotonic()) + budget
+                tables.slice_end = (tables.calls if by_work else limits.clock()) + budget
             try:
                 mids = sorted(tables.fold(subs[:-1], s)) if subs else [s]
             except SliceOver:
