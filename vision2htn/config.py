@@ -351,7 +351,9 @@ class EvaluationSettings(_Model):
 
     ``max_nodes`` is the search budget per problem (NODE_LIMIT when used up); with
     ``timeout = 0`` there is no deadline and each verdict is the same on every machine.
-    ``memory_mb``: the memory each planner run may add to its worker (MEMOUT).
+    ``memory_mb``: the memory each planner run may add to its worker (MEMOUT).  ``clock =
+    "cpu"`` counts ``timeout`` in CPU seconds of the planner's process, so verdicts on a
+    shared, loaded machine are those of a quiet one (embedded planner only).
 
     >>> EvaluationSettings(timeout=0, max_nodes=100_000).deadline
     >>> try:
@@ -371,9 +373,14 @@ class EvaluationSettings(_Model):
     max_nodes: int | None = Field(default=None, ge=1)
     #: MiB each planner run may add to its worker's memory (MEMOUT; None: no limit)
     memory_mb: int | None = Field(default=None, ge=1)
+    #: what ``timeout`` counts: elapsed (``"wall"``) or the planner process's CPU time
+    clock: Literal["wall", "cpu"] = "wall"
 
     @model_validator(mode="after")
     def _limits(self) -> EvaluationSettings:
+        if self.clock == "cpu" and self.planner != "embedded":
+            raise ValueError(f"clock = 'cpu' is for the embedded planner; planner = "
+                             f"{self.planner!r} has only a wall clock")
         if self.timeout == 0 and self.max_nodes is None:
             raise ValueError("timeout = 0 (no deadline) needs max_nodes, a search budget")
         if self.max_nodes is not None and self.planner != "embedded":
@@ -386,7 +393,9 @@ class EvaluationSettings(_Model):
         # the limits added later appear only when set, so run-folder digests of configs
         # without them stay the same
         data: dict[str, Any] = handler(self)
-        return {k: v for k, v in data.items() if v is not None or k not in _NEW_EVALUATION_FIELDS}
+        return {k: v for k, v in data.items()
+                if (v is not None or k not in _NEW_EVALUATION_FIELDS)
+                and not (k == "clock" and v == "wall")}
 
     @property
     def deadline(self) -> float | None:

@@ -214,9 +214,12 @@ class Evaluation(_Model):
     distance: int | None = None
     #: the search budget per problem (planner expansions; None: none)
     max_nodes: int | None = None
+    #: what ``timeout`` counts: ``"wall"`` time or the planner process's ``"cpu"`` time
+    clock: Literal["wall", "cpu"] = "wall"
 
     def limits(self) -> str:
-        """The per-problem limits in words: ``"timeout 60 s"``, ``"500000 nodes"``, both.
+        """The per-problem limits in words: ``"timeout 60 s"`` (``"timeout 60 CPU s"`` with
+        ``clock="cpu"``), ``"500000 nodes"``, both.
 
         >>> Evaluation(domain=DomainSummary(name="d", file=None, digest="", parsed=True,
         ...            valid=True), planner="embedded", timeout=None, roots="auto", results=[],
@@ -224,7 +227,8 @@ class Evaluation(_Model):
         '500000 nodes, no deadline'
         """
         parts = [f"{self.max_nodes} nodes"] if self.max_nodes is not None else []
-        parts.append(f"timeout {self.timeout:g} s" if self.timeout is not None else "no deadline")
+        unit = "CPU s" if self.clock == "cpu" else "s"
+        parts.append(f"timeout {self.timeout:g} {unit}" if self.timeout is not None else "no deadline")
         return ", ".join(parts)
 
     def mean_distance(self, level: str) -> float | None:
@@ -415,6 +419,8 @@ class _Job:
     undeclared: Literal["error", "declare"] = "declare"
     #: the search budget of each planner run (expansions; None: none)
     max_nodes: int | None = None
+    #: what ``timeout`` counts (``hddl.plan``'s ``clock``)
+    clock: Literal["wall", "cpu"] = "wall"
 
 
 _CACHE: dict[tuple[str, str], Any] = {}
@@ -489,6 +495,8 @@ def _limits(job: _Job, timeout: float | None) -> dict[str, Any]:
         kwargs["memory_mb"] = job.memory_mb
     if job.max_nodes is not None:
         kwargs["max_nodes"] = job.max_nodes
+    if job.clock != "wall":
+        kwargs["clock"] = job.clock
     return kwargs
 
 
@@ -501,6 +509,7 @@ def _solve(job: _Job) -> ProblemResult:
 
 
 def _solve_inner(job: _Job, start: float) -> ProblemResult:
+    cpu_start = time.process_time()
     domain = None
     try:
         domain = _parse_cached("domain", job.domain_text, job.domain_file)
@@ -555,7 +564,8 @@ def _solve_inner(job: _Job, start: float) -> ProblemResult:
         pdomain, pproblem, _ = _build_goal_problem(job, domain, problem, tasks, order="partial")
         # the second run gets what is left of the deadline, and a whole search budget
         remaining = (None if job.timeout is None
-                     else job.timeout - (time.perf_counter() - start))
+                     else job.timeout - (time.process_time() - cpu_start if job.clock == "cpu"
+                                         else time.perf_counter() - start))
         if pproblem != gproblem and (remaining is None or remaining > 0.5):
             again = _run_planner(job, pdomain, pproblem, timeout=remaining)
             ptime += float(again.stats.time_total) or 0.0
@@ -626,23 +636,30 @@ HARD_LIMIT_GRACE = 30.0
 BUDGET_BACKSTOP_RATE = 200.0
 #: ... and never before this many seconds
 BUDGET_BACKSTOP_MIN = 900.0
+#: with ``clock="cpu"`` the deadline is in CPU seconds and the backstop in wall seconds: this
+#: many times more, so a worker that gets a sixth of a core (a load of 12 on 2 cores) uses its
+#: CPU time up before it is stopped
+CPU_CLOCK_FACTOR = 6.0
 
 
 def _hard_limit(job: _Job, grace: float) -> float:
     """Seconds after which the executor stops ``job`` from outside (the planner stops itself
     long before): 1.5 times its deadline (3 times with ``--distance``, which runs a second
     search), or for a run bounded by ``max_nodes`` alone its budget at
-    :data:`BUDGET_BACKSTOP_RATE` expansions per second."""
+    :data:`BUDGET_BACKSTOP_RATE` expansions per second; a deadline in CPU seconds
+    (``clock="cpu"``) is widened by :data:`CPU_CLOCK_FACTOR`."""
     runs = 1.5 if job.distance is None else 3.0
     if job.timeout is not None:
-        return job.timeout * runs + grace
+        return job.timeout * runs * (CPU_CLOCK_FACTOR if job.clock == "cpu" else 1.0) + grace
     nodes = job.max_nodes if job.max_nodes is not None else 0
     return max(BUDGET_BACKSTOP_MIN, nodes / BUDGET_BACKSTOP_RATE) * runs + grace
 
 
 def _overdue_message(job: _Job, seconds: float) -> str:
     if job.timeout is not None:
-        return f"the planner ignored its {job.timeout:g} s limit; stopped after {seconds:.0f} s"
+        unit = " CPU" if job.clock == "cpu" else ""
+        return (f"the planner ignored its {job.timeout:g}{unit} s limit; stopped after "
+                f"{seconds:.0f} s")
     return (f"the planner ran {seconds:.0f} s on a budget of {job.max_nodes} expansions "
             "(a hang); stopped")
 
@@ -753,6 +770,17 @@ class _Prepared:
     foreign: list[str]
     distance: int | None = None
     max_nodes: int | None = None
+    clock: Literal["wall", "cpu"] = "wall"
+
+
+def _check_clock(planner: str, clock: str) -> Literal["wall", "cpu"]:
+    """``clock`` after checking it: ``"wall"``, or ``"cpu"`` for the embedded planner."""
+    if clock not in ("wall", "cpu"):
+        raise EvaluationError(f"unknown clock {clock!r} (expected 'wall' or 'cpu')")
+    if clock == "cpu" and planner != "embedded":
+        raise EvaluationError(f"clock='cpu' is for the embedded planner; the {planner} planner "
+                              "has only a wall-clock limit")
+    return "cpu" if clock == "cpu" else "wall"
 
 
 def _check_limits(planner: str, timeout: float | None,
@@ -783,12 +811,14 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
              pddl_domain: str | Path | None, roots: str,
              planner: str, timeout: float | None, memory_mb: int | None, plan_invalid: bool,
              out: Path | None, first_index: int = 0, distance: int | None = None,
-             strict_problems: bool = False, max_nodes: int | None = None) -> _Prepared:
+             strict_problems: bool = False, max_nodes: int | None = None,
+             clock: str = "wall") -> _Prepared:
     if distance is not None and distance < 0:
         raise EvaluationError(f"distance must be 0 or more, got {distance}")
     if planner not in ("embedded", "panda"):
         raise EvaluationError(f"unknown planner {planner!r} (expected 'embedded' or 'panda')")
     timeout = _check_limits(planner, timeout, max_nodes)
+    run_clock = _check_clock(planner, clock)
     if isinstance(domain, hddl.Domain):
         text, file = hddl.dumps(domain), None
     else:
@@ -816,7 +846,8 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
                   repr(timeout if timeout is None else float(timeout)),
                   *(() if distance is None else (f"distance={distance}",)),
                   *(() if max_nodes is None else (f"max_nodes={max_nodes}",)),
-                  *(("strict-problems",) if strict_problems else ()))
+                  *(("strict-problems",) if strict_problems else ()),
+                  *(("clock=cpu",) if run_clock == "cpu" else ()))
     reused: dict[tuple[str, str], ProblemResult] = {}
     foreign: list[str] = []
     wanted = {(lv, str(f)) for lv, files in sets.items() for f in files}
@@ -844,9 +875,9 @@ def _prepare(domain: str | Path | hddl.Domain, problem_sets: Any, *, tasks: Any,
                              pddl_text=pddl_text, pddl_file=pddl_file, roots=roots,
                              planner=planner, timeout=timeout, memory_mb=memory_mb,
                              undeclared=undeclared, check_only=check_only, key=key,
-                             distance=distance, max_nodes=max_nodes))
+                             distance=distance, max_nodes=max_nodes, clock=run_clock))
     return _Prepared(summary, jobs, order, planner, timeout, roots, out, reused,
-                     list(dict.fromkeys(foreign)), distance, max_nodes)
+                     list(dict.fromkeys(foreign)), distance, max_nodes, run_clock)
 
 
 def _assemble(prep: _Prepared, fresh: Mapping[int, ProblemResult], wall: float) -> Evaluation:
@@ -876,7 +907,7 @@ def _assemble(prep: _Prepared, fresh: Mapping[int, ProblemResult], wall: float) 
                                distance_unknown=(len(counted) - len(known)) if prep.distance is not None else 0))
     ev = Evaluation(domain=prep.summary, planner=prep.planner, timeout=prep.timeout,
                     roots=prep.roots, results=results, sets=sets, wall=wall, distance=prep.distance,
-                    max_nodes=prep.max_nodes)
+                    max_nodes=prep.max_nodes, clock=prep.clock)
     if prep.out is not None:
         # the journal, now complete, in the evaluation's fixed order (other evaluations' lines
         # that shared the file follow, unchanged)
@@ -934,6 +965,7 @@ def evaluate(
     client: Any = None,
     on_result: Callable[[ProblemResult], None] | None = None,
     distance: int | None = None,
+    clock: Literal["wall", "cpu"] = "wall",
 ) -> Evaluation:
     """Evaluate an HDDL domain on PDDL problem sets.
 
@@ -958,7 +990,10 @@ def evaluate(
     bound each planner run; a run that uses up its budget is NODE_LIMIT, one that reaches the
     deadline TIMEOUT.  With ``timeout=None`` (or 0) and ``max_nodes`` there is no deadline: each
     verdict — and the node count that reached it — is then the same on every machine and under
-    any load (what tests and reproducible studies use).  ``memory_mb`` bounds the memory each
+    any load (what tests and reproducible studies use).  ``clock="cpu"`` counts ``timeout`` in
+    CPU seconds of the planner's process (``hddl.plan``'s ``clock``), so on a shared, loaded
+    machine a verdict is the one a quiet machine gives (embedded planner only; journals of
+    the two clocks are not mixed).  ``memory_mb`` bounds the memory each
     run may add to its worker's (MEMOUT).
     ``executor`` says where the planner runs go (:mod:`vision2htn.executors`): ``"local"``
     (default: ``jobs`` processes here), ``"dask"`` (a ``LocalCluster`` of ``jobs`` workers, or
@@ -973,7 +1008,8 @@ def evaluate(
     prep = _prepare(domain, problem_sets, tasks=tasks, pddl_domain=pddl_domain, roots=roots,
                     planner=planner,
                     timeout=timeout, memory_mb=memory_mb, plan_invalid=plan_invalid, out=out_path,
-                    distance=distance, strict_problems=strict_problems, max_nodes=max_nodes)
+                    distance=distance, strict_problems=strict_problems, max_nodes=max_nodes,
+                    clock=clock)
 
     def done(_job: _Job, res: ProblemResult) -> None:
         if out_path is not None:
@@ -1006,10 +1042,11 @@ def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
                   on_result: Callable[[int, ProblemResult], None] | None = None,
                   distance: int | None = None,
                   on_start: Callable[[int], None] | None = None,
+                  clock: Literal["wall", "cpu"] = "wall",
                   ) -> list[Evaluation]:
     """Evaluate several domains with one pool of planner processes (so that a slow domain does
     not leave cores idle); the evaluations come back in the order of ``specs``.  The limits
-    (``timeout``, ``max_nodes``, ``memory_mb``) are :func:`evaluate`'s.  ``on_start`` is told how many problems will be planned (those not reused from journals)."""
+    (``timeout``, ``max_nodes``, ``memory_mb``, ``clock``) are :func:`evaluate`'s.  ``on_start`` is told how many problems will be planned (those not reused from journals)."""
     start = time.perf_counter()
     preps: list[_Prepared] = []
     owner: dict[int, int] = {}
@@ -1020,7 +1057,7 @@ def evaluate_many(specs: Sequence[EvalSpec], *, roots: RootsMode = "auto",
                         planner=planner, timeout=timeout, memory_mb=memory_mb,
                         plan_invalid=plan_invalid, out=spec.out, first_index=len(all_jobs),
                         distance=distance, strict_problems=strict_problems,
-                        max_nodes=max_nodes)
+                        max_nodes=max_nodes, clock=clock)
         preps.append(prep)
         for job in prep.jobs:
             owner[job.index] = i
@@ -1223,6 +1260,7 @@ def evaluate_dir(
     on_result: Callable[[str, ProblemResult], None] | None = None,
     distance: int | None = None,
     on_start: Callable[[int], None] | None = None,
+    clock: Literal["wall", "cpu"] = "wall",
 ) -> DirEvaluation:
     """Evaluate every generated domain of ``folder`` whose file name encodes the factors.
 
@@ -1235,7 +1273,7 @@ def evaluate_dir(
     ``out/observations.json`` feeds ``vision2htn report``; a rerun reuses finished problems.
     ``executor``, ``scheduler`` and ``client``: where the planner runs go, as for
     :func:`evaluate` (all domains' problems share one pool or cluster); so do the limits of
-    each problem's planner run (``timeout``, ``max_nodes``, ``memory_mb``).
+    each problem's planner run (``timeout``, ``max_nodes``, ``memory_mb``, ``clock``).
 
     >>> ev = evaluate_dir("outputs-sample", {"blocksworld": "planning_files/blocksworld"})  # doctest: +SKIP
     """
@@ -1279,7 +1317,7 @@ def evaluate_dir(
                         max_nodes=max_nodes, memory_mb=memory_mb,
                         strict_problems=strict_problems, executor=executor,
                         scheduler=scheduler, client=client, on_result=progress,
-                        on_start=on_start, distance=distance)
+                        on_start=on_start, distance=distance, clock=clock)
     entries = [DirEntry(file=str(f), domain=name, factors=factors, evaluation=ev)
                for (f, name, factors), ev in zip(chosen, evs, strict=True)]
     result = DirEvaluation(entries=entries, skipped=skipped, wall=time.perf_counter() - start)

@@ -226,6 +226,8 @@ class EvaluationRequest:
     max_nodes: int | None = None
     #: the memory each planner run may add (MiB)
     memory_mb: int | None = None
+    #: what ``timeout`` counts (``"wall"`` or ``"cpu"``)
+    clock: str = "wall"
 
 
 Learner = Callable[[LearnRequest], LearnOutcome]
@@ -298,7 +300,7 @@ def evaluate_cell(req: EvaluationRequest) -> Evaluation:
     ev = evaluate(req.domain_file, req.spec.problems, tasks=req.tasks, roots=req.roots,  # type: ignore[arg-type]
                   planner=req.planner, timeout=req.timeout, jobs=req.jobs,  # type: ignore[arg-type]
                   out=req.journal, executor=req.executor, max_nodes=req.max_nodes,
-                  memory_mb=req.memory_mb)
+                  memory_mb=req.memory_mb, clock="cpu" if req.clock == "cpu" else "wall")
     return ev
 
 
@@ -592,6 +594,7 @@ class ExperimentRunner:
                 journal=cdir / "evaluation.jsonl", executor=self._inner_executor,
                 max_nodes=self.config.evaluation.max_nodes,
                 memory_mb=self.config.evaluation.memory_mb,
+                clock=self.config.evaluation.clock,
             )
             with self._plan_sem:
                 ev = self.evaluator(ereq)

@@ -32,6 +32,10 @@ def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=float, default=60, metavar="SECONDS",
                         help="time limit per problem (default: %(default)s; 0 with --max-nodes: "
                              "no deadline)")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="what --timeout counts: elapsed time (default) or the planner "
+                             "process's CPU time (cpu: verdicts that do not depend on the "
+                             "machine's load; embedded planner only)")
     parser.add_argument("--max-nodes", type=int, default=None, metavar="N",
                         help="search budget per problem: at most N planner expansions "
                              "(status node-limit); with --timeout 0 every verdict is the same "
@@ -82,6 +86,8 @@ def check_limits(args: argparse.Namespace) -> str | None:
         return "--timeout must be more than 0 (0, no deadline, only with --max-nodes)"
     if args.max_nodes is not None and args.planner != "embedded":
         return "--max-nodes is the embedded planner's budget; --planner panda has only --timeout"
+    if getattr(args, "clock", "wall") != "wall" and args.planner != "embedded":
+        return "--clock cpu is for the embedded planner; --planner panda has a wall clock only"
     return None
 
 
@@ -128,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
                       scheduler=args.scheduler,
                       out=(out / "results.jsonl") if out else None,
                       pddl_domain=args.pddl_domain, plan_invalid=args.plan_invalid,
-                      on_result=progress, distance=args.distance)
+                      on_result=progress, distance=args.distance, clock=args.clock)
     except EvaluationError as exc:
         print(f"{NAME}: {exc}", file=sys.stderr)
         return 2

@@ -177,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
                               max_nodes=args.max_nodes, memory_mb=args.memory_mb,
                               strict_problems=args.strict_problems, executor=args.executor,
                               scheduler=args.scheduler, distance=args.distance,
-                              on_result=bar.result, on_start=bar.start)
+                              on_result=bar.result, on_start=bar.start, clock=args.clock)
     except EvaluationError as exc:
         bar.close()
         print(f"{NAME}: {exc}", file=sys.stderr)
