@@ -365,6 +365,21 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def unit_limit(timeout: float, max_nodes: int | None, clock: str) -> float:
+    """The wall-clock seconds after which a unit's worker is killed: the planner's limit plus
+    :data:`SLACK`; a limit in CPU seconds times :data:`LOAD_FACTOR` first (on a loaded machine
+    a CPU second takes several wall seconds).  Without a deadline it only guards against a
+    hang: the budget at 200 expansions a second (machines do tens of thousands), at least 15
+    minutes.
+
+    >>> unit_limit(60, None, "wall"), unit_limit(60, None, "cpu"), unit_limit(0, 10**6, "cpu")
+    (150.0, 450.0, 5090.0)
+    """
+    if timeout <= 0 and max_nodes:
+        return max(900.0, max_nodes / 200) + SLACK
+    return timeout * (LOAD_FACTOR if clock == "cpu" else 1.0) + SLACK
+
+
 def by_rank(chosen: list[Problem]) -> list[Problem]:
     """``chosen`` (in :func:`problems` order) reordered by rank in its domain: every domain's
     first problem, then every domain's second, ...; within a rank in the listing's order."""
@@ -418,11 +433,7 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
           f"{record['load']}", file=sys.stderr, flush=True)
     if args.out:
         write_rows(args.out, rows, runs)
-    # without a deadline the unit's hard limit only guards against a hang: the budget at 200
-    # expansions a second (machines do tens of thousands), at least 15 minutes
-    limit = (args.timeout * (LOAD_FACTOR if args.clock == "cpu" else 1.0)
-             if args.timeout > 0 or not args.max_nodes
-             else max(900.0, args.max_nodes / 200)) + SLACK
+    limit = unit_limit(args.timeout, args.max_nodes, args.clock)
     units = [Unit(index=i, payload={"domain": str(item.domain), "problem": str(item.problem),
                                      "timeout": args.timeout, "memory_mb": args.memory_mb,
                                      "max_nodes": args.max_nodes, "clock": args.clock},

@@ -95,3 +95,36 @@ def test_missing_problem_counted_not_run(
     assert [(r["key"], r["status"]) for r in rows] == [(absent[0], "missing")]
     track, domain, _ = absent[0].split("/")
     assert f"| {track} | {domain} | 0 | 0 | 0 |" in capsys.readouterr().out
+
+
+def test_cpu_clock_recorded_and_not_mixed_on_resume(
+        bench: ModuleType, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "rows.json"
+    # the verdict is the node budget's (no deadline), so it does not depend on the load; the
+    # clock is what the rows and the run record say and what the table's times are in
+    args = ["--per-domain", "1", "--only", "total-order/Transport/", "--timeout", "0",
+            "--max-nodes", str(BUDGET), "--jobs", "1", "--out", str(out), "--clock", "cpu"]
+    assert bench.main(args) == 0
+    data = json.loads(out.read_text(encoding="utf-8"))
+    row = data["rows"][0]
+    assert row["status"] == "solved" and row["clock"] == "cpu" and row["cpu_time"] >= 0
+    run = data["runs"][0]
+    assert run["clock"] == "cpu" and "load" in run and "load_after" in run
+    table = capsys.readouterr().out
+    assert "| median CPU s | max CPU s |" in table
+    # rows of the CPU clock are not continued with the wall clock
+    assert bench.main([*args[:-1], "wall"]) == 2
+    assert "planned with --clock cpu, not --clock wall" in capsys.readouterr().err
+    assert _rows(out) == data["rows"]
+
+
+def test_rank_order_and_unit_limit(bench: ModuleType) -> None:
+    root = bench.corpus()
+    chosen = bench.problems(root, 2, "total-order/T")  # Towers, Transport
+    ranked = bench.by_rank(chosen)
+    assert sorted(p.key for p in ranked) == sorted(p.key for p in chosen)
+    domains = [p.domain_name for p in ranked]
+    assert domains == ["Towers", "Transport", "Towers", "Transport"]
+    # a unit under a CPU limit is killed only after several times that limit in wall time
+    assert bench.unit_limit(60, None, "cpu") == 60 * bench.LOAD_FACTOR + bench.SLACK
+    assert bench.unit_limit(60, None, "wall") == 60 + bench.SLACK
