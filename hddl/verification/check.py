@@ -61,8 +61,8 @@ from .world import StateLog, Unbound, World
 __all__ = ["verify"]
 
 _CONTEXT = "plan"
-#: a pending recursive call of ``_Checker._visit``: (app, applied, lb, lo, hi, stack)
-_Call = tuple["_Applied", dict[int, "_Applied"], int, int, int, frozenset[int]]
+#: a pending recursive call of ``_Checker._visit``: (app, applied, lb, lo, hi, path)
+_Call = tuple["_Applied", dict[int, "_Applied"], int, int, int, set[int]]
 #: matchings of children to subtasks tried per task before giving up on the orderings
 _MAX_MATCHINGS = 256
 
@@ -862,7 +862,11 @@ class _Checker:
         """Walk the decomposition top down (a trampoline over generators: trees of recursive
         domains are deeper than Python's recursion limit)."""
         n = len(self.plan.steps)
-        frames: list[Generator[_Call, int, int]] = [self._visit(top, applied, 0, 0, n, frozenset())]
+        # the ids on the current path, one set for the whole walk: a frozenset per frame (the
+        # path so far plus the child) made a chain of 25,000 decompositions cost memory
+        # quadratic in its depth — gigabytes (AssemblyHierarchical depth 5)
+        path: set[int] = set()
+        frames: list[Generator[_Call, int, int]] = [self._visit(top, applied, 0, 0, n, path)]
         result = 0
         sending: int | None = None
         while frames:
@@ -907,7 +911,7 @@ class _Checker:
         lb: int,
         lo: int,
         hi: int,
-        stack: frozenset[int],
+        stack: set[int],
     ) -> Generator[_Call, int, int]:
         """Check the method precondition of ``app`` and its subtree; returns the latest
         precondition point chosen in the subtree (a lower bound for ordered successors)."""
@@ -941,7 +945,11 @@ class _Checker:
             elif sub is None:
                 got = c_lb
             else:
-                got = yield (sub, applied, c_lb, c_lo, c_hi, stack | {child})
+                # the walk is depth first, so ``stack`` holds exactly the ids from the root to
+                # here while the child's subtree is walked
+                stack.add(child)
+                got = yield (sub, applied, c_lb, c_lo, c_hi, stack)
+                stack.discard(child)
             finished[child] = got
             latest = max(latest, got)
         return latest
