@@ -51,6 +51,7 @@ import argparse
 import json
 import os
 import re
+import signal
 import statistics
 import sys
 import time
@@ -458,18 +459,29 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
         if args.out:
             write_rows(args.out, rows, runs)
 
-    if units:
-        with LocalExecutor(workers=args.jobs) as ex:
-            ex.run(run_one, units, on_outcome)
-    record["finished"] = machine()["date"]
-    record["load_after"] = machine()["load"]
-    if args.out:
-        write_rows(args.out, rows, runs)
+    try:
+        if units:
+            with LocalExecutor(workers=args.jobs) as ex:
+                ex.run(run_one, units, on_outcome)
+    finally:
+        # also when the run is stopped (Ctrl-C, SIGTERM): the record says when and at what load
+        record["finished"] = machine()["date"]
+        record["load_after"] = machine()["load"]
+        if args.out:
+            write_rows(args.out, rows, runs)
     keys = {item.key for item in chosen}
     return [r for r in rows if r["key"] in keys], runs
 
 
+def _stop(signum: int, _frame: object) -> None:
+    """SIGTERM as an exit that runs the ``finally`` blocks: the workers are stopped and the
+    run record is written."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
+    if argv is None:  # run as a script, not from a test
+        signal.signal(signal.SIGTERM, _stop)
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--per-domain", type=int, default=None, metavar="N",
                     help="the first N problems of each domain (default: all)")
