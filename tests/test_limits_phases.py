@@ -20,7 +20,7 @@ import textwrap
 import traceback
 from collections.abc import Callable
 from pathlib import Path
-from types import FrameType, SimpleNamespace
+from types import FrameType
 from unittest import mock
 
 import pytest
@@ -336,9 +336,14 @@ def test_memory_budget_holds_while_parsing_for_real(tmp_path: Path) -> None:
 def _clock_passing_in(part: str) -> Callable[[], float]:
     """A clock for ``hddl.planner.limits``: 0 (long before any real deadline), except when
     the loop that reads it (the caller of ``Limits``) is in ``part``: there the deadline has
-    long passed."""
+    long passed.  The first reading, where a run sets its deadline, is 0 wherever it is made."""
+    readings = 0
 
     def monotonic() -> float:
+        nonlocal readings
+        readings += 1
+        if readings == 1:
+            return 0.0
         frame: FrameType | None = sys._getframe(1)
         while frame is not None and frame.f_code.co_filename.replace("\\", "/").endswith("planner/limits.py"):
             frame = frame.f_back
@@ -360,7 +365,7 @@ def _clock_passing_in(part: str) -> Callable[[], float]:
 def test_the_deadline_passing_in_one_phase_stops_that_phase(
     files: dict[str, Path], monkeypatch: pytest.MonkeyPatch, phase: str, part: str, message: str
 ) -> None:
-    monkeypatch.setattr(limits_mod, "time", SimpleNamespace(monotonic=_clock_passing_in(part)))
+    monkeypatch.setitem(limits_mod.CLOCKS, "wall", _clock_passing_in(part))
     d, p = {
         "parsing": (files["domain"], files["small-problem"]),
         "grounding": (files["small"], files["problem"]),  # 3,000 objects to join over
@@ -368,12 +373,12 @@ def test_the_deadline_passing_in_one_phase_stops_that_phase(
     }[phase]
     r = plan(d, p, timeout=60)
     assert r.status is PlanStatus.TIMEOUT and r.message == message
-    assert (r.stats.nodes_expanded > 0) is (phase == "searching")
+    # the phases before the one stopped are complete (the search may stop at its first reading)
+    assert (r.stats.ground_actions > 0) is (phase == "searching")
 
 
 def test_insertion_search_stops_at_the_deadline(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(limits_mod, "time",
-                        SimpleNamespace(monotonic=_clock_passing_in("planner/insertion.py")))
+    monkeypatch.setitem(limits_mod.CLOCKS, "wall", _clock_passing_in("planner/insertion.py"))
     r = plan(FIX / "infinite-po-domain.hddl", FIX / "infinite-po.hddl", timeout=60, insertion=True)
     assert r.status is PlanStatus.TIMEOUT and r.stats.nodes_expanded > 0
 
@@ -424,7 +429,7 @@ def test_cli_limits_cover_building_the_goal_problem(
     problem = goal_problem_file(tmp_path, 300)
     argv = [str(BLOCKS / "domain.hddl"), str(problem), "--tasks", str(BLOCKS / "tasks.pddl")]
     if limit == "timeout":
-        monkeypatch.setattr(limits_mod, "time", SimpleNamespace(monotonic=_clock_passing_in("hddl/goals.py")))
+        monkeypatch.setitem(limits_mod.CLOCKS, "wall", _clock_passing_in("hddl/goals.py"))
         argv += ["--timeout", "60"]
         expected = "timeout while building the goal problem"
     else:

@@ -20,6 +20,7 @@ wrapper is added.
 Example::
 
     hddl plan domain.hddl p01.hddl --timeout 60 > p01.plan
+    hddl plan domain.hddl p01.hddl --timeout 60 --clock cpu   # 60 s of CPU time, load or not
     hddl plan domain.hddl p01.hddl --insert 3
     hddl plan examples/blocksworld/domain.hddl examples/blocksworld/problems/basic/reverse-three.pddl \
         --tasks examples/blocksworld/tasks.pddl
@@ -57,6 +58,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--timeout", type=float, default=60.0,
         help="seconds for the whole command: reading and parsing the files, building the goal "
         "problem, grounding and search (default 60)"
+    )
+    parser.add_argument(
+        "--clock", choices=("wall", "cpu"), default="wall",
+        help="what --timeout counts: elapsed time (wall, the default) or this process's CPU time "
+        "(cpu: the verdict does not depend on the machine's load; embedded planner only)",
     )
     parser.add_argument(
         "--format", choices=("ipc", "json"), default="ipc", help="output format (default ipc)"
@@ -141,15 +147,21 @@ def run(args: argparse.Namespace) -> int:
     from ..runtime import Stop, under_limits
     from ..writer import write_plan
     from . import PlanStatus, plan
-    from .limits import INF, Limits
+    from .limits import INF, Limits, clock_named
     from .result import PlanResult, PlanStats, stopped_while
 
+    if args.planner == "panda" and args.clock != "wall":
+        print("hddl plan: error: --clock cpu is for the embedded planner (PANDA's chain is "
+              "limited in wall time)", file=sys.stderr)
+        return 2
     t0 = time.monotonic()
-    # one deadline for the whole command: reading, parsing and building the goal problem
-    # count against --timeout as grounding and search do, and --memory-mb bounds them too
+    # one deadline for the whole command, on the clock chosen: reading, parsing and building
+    # the goal problem count against --timeout as grounding and search do, and --memory-mb
+    # bounds them too
+    now = clock_named(args.clock)
     no_deadline = args.timeout <= 0 and args.max_nodes is not None
-    deadline = INF if no_deadline else t0 + max(0.0, args.timeout)
-    reading = Limits(deadline, _budget(args.memory_mb))
+    deadline = INF if no_deadline else now() + max(0.0, args.timeout)
+    reading = Limits(deadline, _budget(args.memory_mb), clock=now)
     insert = args.insert
     phase = "parsing"
     stopped: PlanResult | None = None
@@ -208,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         assert isinstance(domain, Domain) and isinstance(problem, Problem)
         read_s = time.monotonic() - t0
-        left = None if no_deadline else max(0.0, deadline - time.monotonic())
+        left = None if no_deadline else max(0.0, deadline - now())
         if args.planner == "panda":
             from ..backends import panda
 
@@ -223,7 +235,11 @@ def run(args: argparse.Namespace) -> int:
                 max_nodes=args.max_nodes,
                 insertion=insert is not None,
                 max_insertions=None if insert is None or insert < 0 else insert,
+                clock=args.clock,
             )
+        if result.status is PlanStatus.TIMEOUT and left is not None:
+            # the planner got what reading left of --timeout: the user's figure is the limit
+            result.message = result.message.replace(f"within {left:g} s", f"within {args.timeout:g} s", 1)
         # the command's time: reading and parsing included
         result.stats.extra["time_read"] = read_s
         result.stats.time_total += read_s
