@@ -5,26 +5,10 @@ the placeholder ``unnamed-KIND-line-N``."""
 
 from __future__ import annotations
 
-from test_parse_recovery import DOMAIN
+from test_parse_recovery import DOMAIN, _edit, _findings
 
-import hddl
 from hddl import ast as A
 from hddl.parsing import load
-
-
-def _edit(old: str, new: str) -> str:
-    assert DOMAIN.count(old) == 1, old
-    return DOMAIN.replace(old, new)
-
-
-def _findings(text: str) -> list[tuple[str, int, int, str]]:
-    report = hddl.validate(text)
-    return [
-        (d.code, d.span.line if d.span else 0, d.span.column if d.span else 0, d.message)
-        for d in report
-        if d.severity is not hddl.Severity.INFO
-    ]
-
 
 _clean = load(DOMAIN).node
 assert isinstance(_clean, A.Domain)
