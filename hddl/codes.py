@@ -69,7 +69,7 @@ _TABLE: list[tuple[str, Severity, str, str]] = [
     ("H041", E, "forbidden character in a name", "A name holds a control character, a terminal escape, a bidirectional-text control or '/'; such names cannot be printed safely or passed to planners. The character is shown escaped."),
     # H047 (owner: issue 12 §8, PANDA's lexical rules)
     ("H047", W, "PANDA rejects this spelling", "A word hddl reads but pandaPIparser's lexer does not: a name or variable that is not a letter followed by letters, digits, '-' and '_' (`1market`, `crate.1`, `?to.x`), a keyword not in lower case (`:ACTION`, `(AND`), a number used as an object name, or a ';' comment on the last line with no newline after it. Reported once per word (the first ten, then a count); see docs/grammar.md, 'PANDA's lexical rules'."),
-    ("H049", E, "nested too deeply", "A top-level form nests parentheses more than 128 levels deep (`hddl.parsing.core.MAX_NESTING`; real files stay below 10). The form is reported at the first '(' past the limit and skipped, so no later stage meets a formula it cannot walk."),
+    ("H049", E, "nested too deeply", "A top-level form nests parentheses more than 128 levels deep (`hddl.parsing.reader.MAX_NESTING`; real files stay below 10). The form is reported at the first '(' past the limit and skipped, so no later stage meets a formula it cannot walk."),
     # --- H1xx names (owner: validate) -------------------------------------------------------
     ("H101", W, "duplicate type", "A type is declared twice with the same parent; the second declaration is redundant."),
     ("H102", INFO, "type with several parents", "A type is declared more than once with different parents (PDDL multiple inheritance); it is a subtype of all of them."),

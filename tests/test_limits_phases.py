@@ -174,11 +174,11 @@ def test_parsing_under_limits_changes_nothing(files: dict[str, Path]) -> None:
     [
         ("domain", "parsing/lexer.py", "_chunked"),  # the tokenizer
         ("domain", "parsing/lexer.py", "tokenize"),  # its comment pass
-        ("domain", "parsing/core.py", "scan_body"),  # the split into forms
+        ("domain", "parsing/reader.py", "scan_body"),  # the split into forms
         ("domain", "parsing/driver.py", "parse"),  # the LALR loop over the whole file
         ("problem", "parsing/fast.py", "_init"),
         ("problem", "parsing/fast.py", "_objects"),
-        ("nested", "parsing/core.py", "scan_form"),  # a form nested too deep, token by token
+        ("nested", "parsing/reader.py", "scan_form"),  # a form nested too deep, token by token
         ("error", "parsing/lexer.py", "_lex_in_slabs"),  # Lark's driver on the form with the error
         ("error", "parsing/recovery.py", "_parse"),  # the repairs tried
         ("controls", "parsing/characters.py", "character_errors"),

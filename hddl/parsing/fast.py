@@ -20,7 +20,7 @@ from .limits import EVERY, budget
 from .transform import _SET, Section, _Atom, _Const, _make_spanner, _new, _Parameter, _Var, new_span
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .core import _Reader
+    from .reader import _Reader
 
 __all__ = ["try_form"]
 

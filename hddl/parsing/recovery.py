@@ -53,7 +53,7 @@ from .lexer import Block, Tokens
 from .limits import Stop, budget
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .core import _Reader
+    from .reader import _Reader
 
 __all__ = ["MAX_ROUNDS", "UNNAMED", "name_unnamed", "recover_declaration"]
 

@@ -16,12 +16,12 @@ from lark import Lark
 from lark.exceptions import UnexpectedToken
 
 from ..source import Source
-from .core import _ITEM_RULE, TOP_LEVEL
 from .lexer import Block, Tok, tokenize
 from .limits import Stop
+from .reader import _ITEM_RULE, TOP_LEVEL
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .core import _Reader
+    from .reader import _Reader
     from .transform import Builder
 
 __all__ = ["example_label", "expected_words", "syntax_error"]
