@@ -247,6 +247,9 @@ def _compiled(source: str, filename: str, classes: int) -> Any:
                 got = marshal.loads(f.read())
             magic, tag, name, text, code = got
             if (magic, tag, name, text) == (_CACHE_MAGIC, sys.implementation.cache_tag, filename, source):
+                from .usercache import mark_used
+
+                mark_used(path)
                 return code
         except Exception:  # missing, corrupt, another Python's: compiled below (and replaced)
             pass

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ..usercache import atomic_write_bytes as _atomic_write
-from ..usercache import cache_dir
+from ..usercache import cache_dir, mark_used
 
 __all__ = ["cache_dir", "cache_file", "cached_lark", "read_tables", "tables_file", "write_tables"]
 
@@ -105,7 +105,9 @@ def cached_lark(
         return build(), "built-nocache"
     key = _key(grammar, options).encode("ascii")
     try:
-        return _read(path, key, transformer), "cache"
+        lark = _read(path, key, transformer)
+        mark_used(path)
+        return lark, "cache"
     except Exception:  # missing, corrupt, truncated, unreadable, another Lark's format: build
         pass
     lark = build()
@@ -151,6 +153,7 @@ def read_tables(identity: str) -> bytes | None:
         if magic != _TABLES_MAGIC or stored != identity or not isinstance(data, bytes) \
                 or zlib.crc32(data) != crc:
             return None
+        mark_used(path)
         return data
     except Exception:  # marshal's EOFError, ValueError, TypeError on bytes that are not its own
         return None
