@@ -424,17 +424,37 @@ _NODES = re.compile(r"Generated (?P<n>\d+) search nodes")
 _UNREACHABLE = re.compile(r"^Goal is unreachable.*$", re.MULTILINE)
 
 
+#: with ``clock="cpu"``, the chain's wall-clock guard is this many times its CPU limit (plus
+#: CPU_WALL_SLACK seconds): on a loaded machine a CPU second takes several wall seconds
+CPU_WALL_FACTOR = 6.0
+CPU_WALL_SLACK = 30.0
+CLOCKS = ("wall", "cpu")
+
+
 def plan(
-    domain: object, problem: object, *, timeout: float = 60.0, search_seconds: int | None = None
+    domain: object,
+    problem: object,
+    *,
+    timeout: float = 60.0,
+    search_seconds: int | None = None,
+    clock: str = "wall",
 ) -> PlanResult:
     """Solve with the PANDA chain (parser, grounder, ``pandaPIengine -g none -H rc2(ff)``) under
-    one wall-clock deadline of `timeout` seconds, enforced on every tool.
+    one deadline of `timeout` seconds, enforced on every tool.
 
-    `search_seconds` is the engine's own ``-t`` (whole seconds of search, set-up not counted);
-    by default the time left when the engine starts.  Inputs may be ASTs (written with
-    :func:`hddl.dumps`), HDDL text or paths.  A tool killed by a signal is an ERROR naming the
-    signal, never a verdict.
+    With ``clock="wall"`` (default) the deadline is wall-clock time.  With ``clock="cpu"`` it is
+    the CPU time of the chain's processes added up: each tool runs under an ``RLIMIT_CPU`` of
+    what is left (whole seconds, rounded up), a tool stopped by it is a TIMEOUT, and a
+    wall-clock guard of ``CPU_WALL_FACTOR * timeout + CPU_WALL_SLACK`` seconds stays against a
+    hang.  ``stats.extra`` has ``cpu_seconds`` (the tools' CPU time, either clock) and ``clock``.
+
+    `search_seconds` is the engine's own ``-t`` (whole seconds of search, set-up not counted,
+    wall-clock in the engine whatever the clock); by default the time left when the engine
+    starts.  Inputs may be ASTs (written with :func:`hddl.dumps`), HDDL text or paths.  A tool
+    killed by a signal (but for its CPU limit) is an ERROR naming the signal, never a verdict.
     """
+    if clock not in CLOCKS:
+        raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, not {clock!r}")
     tools = {"pandaPIparser": find_parser(), "pandaPIgrounder": find_grounder(), "pandaPIengine": find_engine()}
     missing = [n for n, p in tools.items() if p is None]
     if missing:
@@ -446,11 +466,25 @@ def plan(
         )
     parser, grounder, engine = (str(tools[n]) for n in ("pandaPIparser", "pandaPIgrounder", "pandaPIengine"))
     start = time.monotonic()
-    deadline = start + timeout
+    on_cpu = clock == "cpu"
+    wall = CPU_WALL_FACTOR * timeout + CPU_WALL_SLACK if on_cpu else timeout
+    deadline = start + wall
+    cpu_used = 0.0
     stats = PlanStats(search="pandaPIengine " + " ".join(ENGINE_OPTIONS))
+    stats.extra = {"clock": clock, "cpu_seconds": 0.0}
 
     def left() -> float:
         return deadline - time.monotonic()
+
+    def cpu_left() -> float | None:
+        return max(0.001, timeout - cpu_used) if on_cpu else None
+
+    def call(argv: list[str]) -> RunResult:
+        nonlocal cpu_used
+        r = run(argv, timeout=max(0.001, left()), cwd=tmp, cpu_limit=cpu_left())
+        cpu_used += r.cpu_seconds or 0.0
+        stats.extra["cpu_seconds"] = cpu_used
+        return r
 
     def result(status: PlanStatus, message: str = "", p: object = None) -> PlanResult:
         stats.time_total = time.monotonic() - start
@@ -459,9 +493,12 @@ def plan(
     def failed(tool: str, r: RunResult) -> PlanResult | None:
         """The result for a tool that did not run to a normal end, else None."""
         if r.status is RunStatus.TIMEOUT:
-            return result(PlanStatus.TIMEOUT, f"{tool} did not finish within the deadline ({timeout:g} s)")
+            what = "wall-clock guard" if on_cpu else "deadline"
+            return result(PlanStatus.TIMEOUT, f"{tool} did not finish within the {what} ({wall:g} s)")
         if r.status is RunStatus.NOT_STARTED:
             return result(PlanStatus.ERROR, f"{tool} could not be started: {r.error}")
+        if on_cpu and r.cpu_exceeded and cpu_used >= timeout - 1.0:
+            return result(PlanStatus.TIMEOUT, f"{tool} used up the CPU time left of {timeout:g} CPU s")
         sig = signal_name(r.returncode) if r.returncode is not None and r.returncode < 0 else None
         if sig is not None:
             if _memout(r):
@@ -477,14 +514,14 @@ def plan(
             return result(PlanStatus.ERROR, f"cannot prepare the input: {e}")
         parsed, sas, log, converted = tmp / "out.parsed", tmp / "out.psas", tmp / "engine.out", tmp / "plan.txt"
 
-        r = run([parser, str(dpath), str(ppath), str(parsed)], timeout=left(), cwd=tmp)
+        r = call([parser, str(dpath), str(ppath), str(parsed)])
         if (bad := failed("pandaPIparser", r)) is not None:
             return bad
         if r.returncode != 0 or not parsed.is_file():
             found = "; ".join(d.message for d in parse_messages(r.output, {}, failed=True))
             return result(PlanStatus.ERROR, f"pandaPIparser rejected the input (exit {r.returncode}): {found or _tail(r)}")
 
-        r = run([grounder, str(parsed), str(sas)], timeout=left(), cwd=tmp)
+        r = call([grounder, str(parsed), str(sas)])
         stats.time_ground = time.monotonic() - start
         if (bad := failed("pandaPIgrounder", r)) is not None:
             return bad
@@ -497,12 +534,13 @@ def plan(
                 return result(PlanStatus.MEMOUT, "pandaPIgrounder ran out of memory")
             return result(PlanStatus.ERROR, f"pandaPIgrounder failed (exit {r.returncode}): {_tail(r)}")
 
-        if left() <= 0:
-            return result(PlanStatus.TIMEOUT, f"the deadline ({timeout:g} s) passed during grounding")
-        # -t counts whole seconds of search only, so the wall-clock deadline is enforced here
+        if left() <= 0 or (on_cpu and cpu_used >= timeout):
+            return result(PlanStatus.TIMEOUT, f"the deadline ({timeout:g} {'CPU ' if on_cpu else ''}s) passed during grounding")
+        # -t counts whole wall-clock seconds of search only, so the deadline is enforced here
+        # (on the CPU clock by the CPU limit; -t is then only the wall-clock guard's rest)
         seconds = search_seconds if search_seconds is not None else max(1, math.floor(left()))
         t0 = time.monotonic()
-        r = run([engine, *ENGINE_OPTIONS, "-t", str(seconds), str(sas)], timeout=left(), cwd=tmp)
+        r = call([engine, *ENGINE_OPTIONS, "-t", str(seconds), str(sas)])
         stats.time_search = time.monotonic() - t0
         n = _NODES.search(r.stdout)
         if n:
@@ -513,7 +551,7 @@ def plan(
         status = m.group("s").strip().lower() if m else ""
         if status.startswith("solved"):
             log.write_text(r.stdout, encoding="utf-8")
-            c = run([parser, "-c", str(log), str(converted)], timeout=max(0.001, left()), cwd=tmp)
+            c = call([parser, "-c", str(log), str(converted)])
             if (bad := failed("pandaPIparser -c", c)) is not None:
                 return bad
             if c.returncode != 0 or not converted.is_file():

@@ -1,5 +1,6 @@
 """The one way the toolkit runs external programs: no shell, a time limit that kills the whole
-process group, output captured as text, temporary folders removed afterwards.
+process group, output captured as text, temporary folders removed afterwards.  The program's
+CPU time is measured (``RunResult.cpu_seconds``) and can be limited (``cpu_limit``).
 
 >>> import sys
 >>> r = run([sys.executable, "-c", "print('hi')"], timeout=10)
@@ -10,16 +11,19 @@ process group, output captured as text, temporary folders removed afterwards.
 from __future__ import annotations
 
 import enum
+import math
 import os
 import shutil
 import signal
 import subprocess
 import tempfile
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 from ..ast import Domain, Problem
 
@@ -40,6 +44,15 @@ class RunResult:
     stderr: str
     seconds: float
     error: str = ""
+    #: user + system CPU seconds of the program and of the children it waited for (None where
+    #: the platform has no ``os.wait4``)
+    cpu_seconds: float | None = None
+
+    @property
+    def cpu_exceeded(self) -> bool:
+        """Killed by its CPU-time limit (SIGXCPU at the soft limit, SIGKILL at the hard one)."""
+        xcpu = getattr(signal, "SIGXCPU", None)
+        return self.returncode is not None and xcpu is not None and self.returncode in (-xcpu, -signal.SIGKILL)
 
     @property
     def output(self) -> str:
@@ -67,10 +80,31 @@ def find_tool(env_var: str, *names: str) -> str | None:
     return None
 
 
-def run(argv: Sequence[str], *, timeout: float, cwd: str | os.PathLike[str] | None = None) -> RunResult:
-    """Run `argv` (no shell) for at most `timeout` seconds; on timeout the process group is
-    killed.  Never raises for a failing program."""
+def run(
+    argv: Sequence[str],
+    *,
+    timeout: float,
+    cwd: str | os.PathLike[str] | None = None,
+    cpu_limit: float | None = None,
+) -> RunResult:
+    """Run `argv` (no shell) for at most `timeout` wall-clock seconds; on timeout the process
+    group is killed.  Never raises for a failing program.
+
+    `cpu_limit` caps the program's CPU time (``RLIMIT_CPU``, whole seconds rounded up: SIGXCPU
+    at the limit, SIGKILL a second later; see :attr:`RunResult.cpu_exceeded`).  The CPU time
+    is taken from the program's own exit (``os.wait4``), so concurrent runs in other threads
+    do not blur it.
+    """
     start = time.monotonic()
+    preexec = None
+    if cpu_limit is not None:
+        import resource
+
+        seconds = max(1, math.ceil(cpu_limit))
+
+        def preexec() -> None:  # in the child, between fork and exec
+            resource.setrlimit(resource.RLIMIT_CPU, (seconds, seconds + 1))
+
     try:
         proc = subprocess.Popen(
             list(argv),
@@ -79,9 +113,60 @@ def run(argv: Sequence[str], *, timeout: float, cwd: str | os.PathLike[str] | No
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,  # its own process group, so a timeout kills its children too
+            preexec_fn=preexec,
         )
-    except OSError as e:
-        return RunResult(RunStatus.NOT_STARTED, None, "", "", 0.0, f"cannot run {argv[0]}: {e.strerror or e}")
+    except (OSError, subprocess.SubprocessError) as e:
+        why = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+        return RunResult(RunStatus.NOT_STARTED, None, "", "", 0.0, f"cannot run {argv[0]}: {why}")
+    if not hasattr(os, "wait4"):
+        return _communicate(proc, timeout, start)
+    status = RunStatus.OK
+    reaped: list[tuple[int, float]] = []
+    outputs: dict[str, bytes] = {}
+
+    def reap() -> None:
+        _, code, usage = os.wait4(proc.pid, 0)
+        reaped.append((os.waitstatus_to_exitcode(code), usage.ru_utime + usage.ru_stime))
+
+    def drain(name: str, stream: IO[bytes]) -> None:
+        outputs[name] = stream.read()
+
+    threads = [threading.Thread(target=drain, args=(n, st), daemon=True)
+               for n, st in (("out", proc.stdout), ("err", proc.stderr)) if st is not None]
+    waiter = threading.Thread(target=reap, daemon=True)
+    for t in (*threads, waiter):
+        t.start()
+    waiter.join(max(0.001, timeout))
+    if waiter.is_alive():
+        _kill_group(proc)
+        status = RunStatus.TIMEOUT
+        waiter.join()
+    elif threads:
+        # the program ended; what it left running in its group is ended with it, so that an
+        # orphan holding the pipes open cannot keep this call waiting
+        left = max(0.001, timeout - (time.monotonic() - start))
+        threads[0].join(left)
+        if any(t.is_alive() for t in threads):
+            _kill_group(proc)
+    for t in threads:
+        t.join()
+    code, cpu = reaped[0]
+    proc.returncode = code  # reaped here, not by Popen.wait
+    for st in (proc.stdout, proc.stderr):
+        if st is not None:
+            st.close()
+    return RunResult(
+        status,
+        code,
+        outputs.get("out", b"").decode("utf-8", errors="replace"),
+        outputs.get("err", b"").decode("utf-8", errors="replace"),
+        time.monotonic() - start,
+        cpu_seconds=cpu,
+    )
+
+
+def _communicate(proc: subprocess.Popen[bytes], timeout: float, start: float) -> RunResult:
+    """The run without ``os.wait4`` (no CPU time)."""
     try:
         out, err = proc.communicate(timeout=max(0.001, timeout))
         status = RunStatus.OK
