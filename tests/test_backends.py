@@ -208,6 +208,22 @@ def test_plan_overall_deadline(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, 
     assert r.status is PlanStatus.TIMEOUT and r.stats.time_total < 150
 
 
+def test_plan_cpu_clock_limits_the_chains_cpu_time(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, files: tuple[Path, Path]) -> None:
+    _chain(tmp_path, monkeypatch, "Solved")
+    r = panda.plan(files[0], files[1], timeout=60, clock="cpu")
+    # every tool's CPU time is added up, on either clock
+    assert r.status is PlanStatus.SOLVED and r.stats.extra["clock"] == "cpu"
+    assert 0 < r.stats.extra["cpu_seconds"] < 60
+    # a grounder that computes past the CPU limit is stopped by it: a timeout, not a crash
+    busy = stand_in(tmp_path, "busyground", "while True:\n    pass\n")
+    monkeypatch.setenv("HDDL_PANDA_GROUNDER", str(busy))
+    r = panda.plan(files[0], files[1], timeout=1, clock="cpu")
+    assert r.status is PlanStatus.TIMEOUT, r.message
+    assert "pandaPIgrounder used up the CPU time" in r.message and r.stats.extra["cpu_seconds"] >= 1
+    with pytest.raises(ValueError, match="clock"):
+        panda.plan(files[0], files[1], clock="gpu")
+
+
 # ------------------------------------------------------------------------ the runner
 
 
@@ -216,6 +232,15 @@ def test_runner_kills_the_process_group(tmp_path: Path) -> None:
     assert r.status is RunStatus.TIMEOUT
     r = run([str(tmp_path / "no-such-tool")], timeout=5)
     assert r.status is RunStatus.NOT_STARTED and "no-such-tool" in r.error
+
+
+def test_runner_measures_and_limits_cpu_time() -> None:
+    r = run([sys.executable, "-c", "print(sum(range(10**6)))"], timeout=60)
+    assert r.status is RunStatus.OK and r.cpu_seconds is not None and r.cpu_seconds > 0
+    assert not r.cpu_exceeded
+    # RLIMIT_CPU in the child: SIGXCPU after one CPU second, whatever the wall clock says
+    r = run([sys.executable, "-c", "while True: pass"], timeout=120, cpu_limit=0.5)
+    assert r.status is RunStatus.OK and r.cpu_exceeded and r.cpu_seconds is not None and r.cpu_seconds >= 0.9
 
 
 def test_find_tool_prefers_the_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
