@@ -4,7 +4,8 @@ Usage::
 
     python benchmarks/plan_ipc_all.py [--per-domain N] [--only TEXT] [--timeout 60] [--jobs 2]
                                       [--clock wall|cpu] [--memory-mb 4000] [--max-nodes N]
-                                      [--out RESULTS.json]
+                                      [--panda-only] [--out RESULTS.json]
+    python benchmarks/plan_ipc_all.py --compare OURS.json PANDA.json
 
 The set: every problem of every domain of ``$HDDL_CORPORA/ipc2020`` (default
 ``../shared/corpora`` beside the checkout), ``total-order/`` and ``partial-order/``, or the first
@@ -43,6 +44,22 @@ in it, so a long run can be interrupted and continued (``--per-domain 2`` after
 two clocks are not mixed in one table).  Each run record keeps the clock and the load average
 when the run started and when it ended.  Exit status 0 when every plan found was
 verified by ``hddl.verify`` (and by ``pandaPIparser`` where it gave a verdict).
+
+``--panda-only`` runs PANDA's chain alone (:func:`hddl.backends.panda.plan`, ``pandaPIengine -g
+none -H rc2(ff)``), not the embedded planner: the same problems in the same rank order, the same
+``--timeout``, the same resumable ``--out`` (rows marked ``"planner": "panda"``; an ``--out`` of
+the other planner is refused).  It needs the whole chain on PATH (or ``HDDL_PANDA_*``) and stops
+with exit 2 before running anything when a tool is missing.  With ``--clock cpu`` the limit is
+the CPU time of the chain's processes added up (each tool under ``RLIMIT_CPU`` of what is left;
+a wall-clock guard of 6 x the limit + 30 s against a hang); with ``--clock wall`` one wall-clock
+deadline.  Either way a row keeps both the wall time (``time``) and the tools' CPU time
+(``cpu_time``).  The tools inherit the worker's address-space cap (``--memory-mb``).  Every plan
+PANDA finds is verified by :func:`hddl.verify` and by ``pandaPIparser``.
+
+``--compare OURS.json PANDA.json`` prints, from two result files (the embedded planner's and
+``--panda-only``'s), per track and domain: the problems both tried, solved by each, by both, by
+one only, and the problems only one of them has tried yet.  A problem counts as solved when its
+status is ``solved`` and no verifier refuted the plan.
 """
 
 from __future__ import annotations
@@ -210,6 +227,54 @@ def _failure(exc: BaseException, where: str) -> dict[str, Any]:
     return {"status": "error", "message": f"{where}: {text}"}
 
 
+def chain_missing() -> list[str]:
+    """The tools of PANDA's chain that are not found (PATH or ``HDDL_PANDA_*``)."""
+    from hddl.backends import panda
+
+    found = {"pandaPIparser": panda.find_parser(), "pandaPIgrounder": panda.find_grounder(),
+             "pandaPIengine": panda.find_engine()}
+    return [name for name, exe in found.items() if exe is None]
+
+
+def run_panda(job: dict[str, Any]) -> dict[str, Any]:
+    """Solve one problem with PANDA's chain alone and verify its plan; the row without its name
+    fields.  ``--timeout 0`` (no deadline for the embedded planner) gives PANDA 60 s."""
+    import hddl
+    from hddl.backends import panda
+
+    domain_path, problem_path = Path(job["domain"]), Path(job["problem"])
+    timeout = float(job["timeout"]) if float(job["timeout"]) > 0 else 60.0
+    clock = str(job.get("clock") or "wall")
+    row: dict[str, Any] = {"planner": "panda", "status": "error", "time": None, "cpu_time": None,
+                           "length": None, "verified": None, "panda_verified": None,
+                           "message": "", "clock": clock}
+    try:
+        r = panda.plan(domain_path, problem_path, timeout=timeout, clock=clock)
+    except Exception as exc:  # one problem must not take the run down
+        row.update(_failure(exc, "panda.plan"))
+        return row
+    s = r.stats
+    row.update(status=r.status.value, time=s.time_total, time_ground=s.time_ground,
+               time_search=s.time_search, cpu_time=s.extra.get("cpu_seconds"),
+               nodes_generated=s.nodes_generated, search=s.search, message=r.message,
+               panda_status=r.status.value, panda_time=s.time_total)
+    if r.plan is None:
+        return row
+    row["length"] = len(r.plan)
+    try:
+        report = hddl.verify(hddl.parse_domain(domain_path), hddl.parse_problem(problem_path), r.plan)
+        row["verified"] = report.ok
+        if not report.ok:
+            row["verify_message"] = report.to_text(summary=False)[:500]
+    except Exception as exc:  # a file our parser rejects, or a verifier failure
+        row["verify_message"] = _failure(exc, "hddl.verify")["message"]
+    v = panda.verify(domain_path, problem_path, r.plan, timeout=60.0)
+    row["panda_verified"] = v.verdict.value
+    if v.verdict is not panda.Verdict.VALID:
+        row["panda_message"] = v.message
+    return row
+
+
 def run_one(job: dict[str, Any]) -> dict[str, Any]:
     """Parse, plan and verify one problem (in this process); the row without its name fields."""
     import hddl
@@ -217,6 +282,8 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
 
     if job.get("memory_mb"):
         _cap_memory(float(job["memory_mb"]))
+    if job.get("planner") == "panda":
+        return run_panda(job)
     domain_path, problem_path = Path(job["domain"]), Path(job["problem"])
     timeout = float(job["timeout"])
     max_nodes = job.get("max_nodes")
@@ -404,13 +471,20 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
     from vision2htn.executors.local import LocalExecutor
 
     chosen = problems(root, args.per_domain, args.only)
+    planner = "panda" if args.panda_only else "hddl"
     old_rows, runs = load_rows(args.out)
+    planners = sorted({str(r.get("planner") or "hddl") for r in old_rows if r["status"] != "missing"}
+                      - {planner})
+    if planners:
+        flag = "without --panda-only" if planners[0] == "hddl" else "with --panda-only"
+        raise ValueError(f"its rows were planned by {planners[0]} ({flag}), not {planner}: "
+                         "use another --out")
     done = {r["key"]: r for r in old_rows}
     rows = list(old_rows)
     record = {**machine(), "command": " ".join(["python", "benchmarks/plan_ipc_all.py",
                                                  *sys.argv[1:]]) if args.argv is None else
               "main(" + repr(args.argv) + ")", "jobs": args.jobs, "timeout": args.timeout,
-              "memory_mb": args.memory_mb, "clock": args.clock,
+              "memory_mb": args.memory_mb, "clock": args.clock, "planner": planner,
               **({"max_nodes": args.max_nodes} if args.max_nodes else {})}
     other = sorted({str(r.get("clock") or "wall") for r in old_rows if r["status"] != "missing"}
                    - {args.clock})
@@ -437,13 +511,15 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
     limit = unit_limit(args.timeout, args.max_nodes, args.clock)
     units = [Unit(index=i, payload={"domain": str(item.domain), "problem": str(item.problem),
                                      "timeout": args.timeout, "memory_mb": args.memory_mb,
-                                     "max_nodes": args.max_nodes, "clock": args.clock},
+                                     "max_nodes": args.max_nodes, "clock": args.clock,
+                                     "planner": planner},
                   limit=limit)
              for i, item in enumerate(todo)]
 
     def on_outcome(unit: Unit[Any], outcome: Outcome[Any]) -> None:
         item = todo[unit.index]
-        row = {**_problem_row(item), "clock": args.clock}
+        row = {**_problem_row(item), "clock": args.clock,
+               **({"planner": "panda"} if args.panda_only else {})}
         if outcome.kind is OutcomeKind.DONE and isinstance(outcome.value, dict):
             row.update(outcome.value)
         else:
@@ -473,6 +549,114 @@ def run(args: argparse.Namespace, root: Path) -> tuple[list[dict[str, Any]], lis
     return [r for r in rows if r["key"] in keys], runs
 
 
+# ---------------------------------------------------------------------------------- ours vs PANDA
+
+
+def _verdict(row: dict[str, Any], panda: bool) -> str | None:
+    """A row's verdict for one planner: ``solved`` only when no verifier refuted the plan; None
+    when that planner has not run the problem.  PANDA's verdict comes from a ``--panda-only``
+    row or from the ``panda_status`` column of a run of both."""
+    if row["status"] == "missing":
+        return None
+    if panda and row.get("planner") != "panda":
+        status = row.get("panda_status")
+        return None if status in (None, NOT_INSTALLED) else str(status)
+    if not panda and row.get("planner") == "panda":
+        return None
+    status = str(row["status"])
+    if status == "solved" and (row.get("verified") is False or row.get("panda_verified") == "invalid"):
+        return "refuted"
+    return status
+
+
+def compare_rows(ours: list[dict[str, Any]], theirs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One record per problem either file has run: its key, track, domain and the verdict of
+    each planner (None: not run by it)."""
+    merged: dict[str, dict[str, Any]] = {}
+    for rows, side in ((ours, "ours"), (theirs, "panda")):
+        for r in rows:
+            v = _verdict(r, side == "panda")
+            if v is None:
+                continue
+            rec = merged.setdefault(r["key"], {"key": r["key"], "track": r["track"],
+                                               "domain": r["domain"], "ours": None, "panda": None})
+            rec[side] = v
+    return list(merged.values())
+
+
+def compare_summary(recs: list[dict[str, Any]]) -> dict[str, int]:
+    both = [r for r in recs if r["ours"] is not None and r["panda"] is not None]
+    ours_ok = {r["key"] for r in both if r["ours"] == "solved"}
+    panda_ok = {r["key"] for r in both if r["panda"] == "solved"}
+    return {"tried": len(both), "ours": len(ours_ok), "panda": len(panda_ok),
+            "both": len(ours_ok & panda_ok), "ours_only": len(ours_ok - panda_ok),
+            "panda_only": len(panda_ok - ours_ok),
+            "ours_alone": sum(1 for r in recs if r["panda"] is None),
+            "panda_alone": sum(1 for r in recs if r["ours"] is None)}
+
+
+def compare_table(ours: list[dict[str, Any]], theirs: list[dict[str, Any]]) -> str:
+    """The Markdown table of the embedded planner against PANDA's chain, per track and domain
+    (the problems both have run; those only one has run yet in the last two columns).
+
+    >>> row = lambda f, st, **kw: {"key": "total-order/D/" + f, "track": "total-order",
+    ...     "domain": "D", "file": f, "status": st, **kw}
+    >>> ours = [row("p1", "solved", verified=True), row("p2", "timeout"), row("p3", "solved")]
+    >>> panda = [row("p1", "solved", planner="panda"), row("p2", "solved", planner="panda")]
+    >>> print(compare_table(ours, panda).splitlines()[2])
+    | total-order | D | 2 | 1 | 2 | 1 | 0 | 1 | 1 | 0 |
+    """
+    head = ("| track | domain | tried by both | solved by ours | solved by PANDA | by both "
+            "| by ours only | by PANDA only | run by ours alone | run by PANDA alone |\n"
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    recs = compare_rows(ours, theirs)
+    lines = [head]
+
+    def line(track: str, name: str, part: list[dict[str, Any]], bold: bool = False) -> str:
+        s = compare_summary(part)
+        cells = [track, name, *(str(s[k]) for k in ("tried", "ours", "panda", "both", "ours_only",
+                                                     "panda_only", "ours_alone", "panda_alone"))]
+        if bold:
+            cells = [f"**{c}**" for c in cells]
+        return "| " + " | ".join(cells) + " |"
+
+    for track in TRACKS:
+        of_track = [r for r in recs if r["track"] == track]
+        if not of_track:
+            continue
+        for name in sorted({r["domain"] for r in of_track}, key=natural_key):
+            lines.append(line(track, name, [r for r in of_track if r["domain"] == name]))
+        lines.append(line(track, "all", of_track, bold=True))
+    if recs:
+        lines.append(line("both", "all", recs, bold=True))
+    return "\n".join(lines)
+
+
+def _limits(runs: list[dict[str, Any]]) -> set[tuple[str, float]]:
+    return {(str(r.get("clock") or "wall"), float(r.get("timeout") or 0)) for r in runs}
+
+
+def compare_main(ours_path: Path, panda_path: Path) -> int:
+    """``--compare``: the table of two result files; exit 2 when one cannot be read."""
+    for path in (ours_path, panda_path):
+        if not path.is_file():
+            print(f"plan_ipc_all: --compare: {path}: no such result file", file=sys.stderr)
+            return 2
+    try:
+        ours, ours_runs = load_rows(ours_path)
+        theirs, their_runs = load_rows(panda_path)
+    except (OSError, ValueError) as exc:
+        print(f"plan_ipc_all: --compare: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    mine, other = _limits(ours_runs), _limits(their_runs)
+    if mine and other and mine != other:
+        # the table is still printed: the reader decides, but is told the limits differ
+        print(f"plan_ipc_all: the two files were run with different limits (clock, timeout): "
+              f"{sorted(mine)} and {sorted(other)}", file=sys.stderr)
+    print(compare_table(ours, theirs))
+    return 0
+
+
 def _stop(signum: int, _frame: object) -> None:
     """SIGTERM as an exit that runs the ``finally`` blocks: the workers are stopped and the
     run record is written."""
@@ -497,8 +681,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--memory-mb", type=float, default=4000.0,
                     help="memory bound per worker in MiB (default 4000; 0: none)")
     ap.add_argument("--out", type=Path, default=None, help="keep the rows as JSON; resume from it")
+    ap.add_argument("--panda-only", action="store_true",
+                    help="run PANDA's chain (pandaPIparser, pandaPIgrounder, pandaPIengine) alone")
+    ap.add_argument("--compare", nargs=2, type=Path, default=None, metavar=("OURS", "PANDA"),
+                    help="print the table of two result files (ours, PANDA's) and exit")
     args = ap.parse_args(argv)
     args.argv = argv
+    if args.compare:
+        return compare_main(*args.compare)
+    if args.panda_only and (missing := chain_missing()):
+        print(f"plan_ipc_all: --panda-only needs PANDA's whole chain on PATH (or HDDL_PANDA_PARSER, "
+              f"HDDL_PANDA_GROUNDER, HDDL_PANDA_ENGINE); not found: {', '.join(missing)}",
+              file=sys.stderr)
+        return 2
     if args.per_domain is not None and args.per_domain < 1:
         ap.error("--per-domain must be at least 1")
     if args.jobs < 1:
