@@ -29,7 +29,8 @@ worker parses the files, calls ``hddl.plan(domain, problem, timeout=T)``, verifi
 with :func:`hddl.verify` and, when ``pandaPIparser`` is on PATH, with
 :func:`hddl.backends.panda.verify`; when PANDA's whole chain (``pandaPIparser``,
 ``pandaPIgrounder``, ``pandaPIengine``) is on PATH it also solves the problem with
-:func:`hddl.backends.panda.plan` under the same limit (else that column says "not installed").
+:func:`hddl.backends.panda.plan` under the same limit, on the same clock (else that column says
+"not installed").
 ``--max-nodes N`` adds a search budget (``node-limit`` rows, counted with the timeouts); with
 ``--timeout 0`` there is no deadline, so every verdict is the same on every machine (the test of
 this script runs so; PANDA's chain, which has only a clock, then gets 60 s).
@@ -335,9 +336,12 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
         else:
             row["panda_verified"] = NOT_INSTALLED
     if panda.find_grounder() is not None and panda.find_engine() is not None and panda.find_parser():
-        pr = panda.plan(domain_path, problem_path, timeout=timeout if timeout > 0 else 60.0)
+        # on the run's clock too: with --clock cpu the chain's summed CPU time is limited
+        pr = panda.plan(domain_path, problem_path, timeout=timeout if timeout > 0 else 60.0,
+                        clock=clock)
         row["panda_status"] = pr.status.value
         row["panda_time"] = pr.stats.time_total
+        row["panda_cpu_time"] = pr.stats.extra.get("cpu_seconds")
     else:
         row["panda_status"] = NOT_INSTALLED
     return row
