@@ -10,6 +10,7 @@ CPU time is measured (``RunResult.cpu_seconds``) and can be limited (``cpu_limit
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import math
 import os
@@ -97,13 +98,16 @@ def run(
     """
     start = time.monotonic()
     preexec = None
+    limit: tuple[int, int] | None = None
     if cpu_limit is not None:
         import resource
 
         seconds = max(1, math.ceil(cpu_limit))
+        limit = (seconds, seconds + 1)
+        if not hasattr(resource, "prlimit"):
 
-        def preexec() -> None:  # in the child, between fork and exec
-            resource.setrlimit(resource.RLIMIT_CPU, (seconds, seconds + 1))
+            def preexec() -> None:  # in the child, between fork and exec
+                resource.setrlimit(resource.RLIMIT_CPU, (seconds, seconds + 1))
 
     try:
         proc = subprocess.Popen(
@@ -118,6 +122,13 @@ def run(
     except (OSError, subprocess.SubprocessError) as e:
         why = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
         return RunResult(RunStatus.NOT_STARTED, None, "", "", 0.0, f"cannot run {argv[0]}: {why}")
+    if limit is not None and preexec is None:
+        # set from here rather than in a preexec_fn (unsafe in a process with threads); the
+        # limit counts the CPU time the child used before it was set too
+        import resource
+
+        with contextlib.suppress(ProcessLookupError):  # it has ended already
+            resource.prlimit(proc.pid, resource.RLIMIT_CPU, limit)
     if not hasattr(os, "wait4"):
         return _communicate(proc, timeout, start)
     status = RunStatus.OK
