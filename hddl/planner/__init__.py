@@ -20,7 +20,7 @@ from pathlib import Path
 from ..ast import Decomposition, Domain, Plan, PlanStep, Problem
 from ..diagnostics import ParseError
 from ..runtime import paused_gc
-from .grounding import GroundModel, ground
+from .grounding import GroundModel, ground, is_part
 from .limits import INF, Limits, Stop, clock_named
 from .result import (
     GROUNDING_FAILURES,
@@ -269,13 +269,29 @@ def build_plan(model: GroundModel, ops: list[Op], total_order: bool) -> Plan:
             continue
         ids[occ] = len(ids)
         out_steps.append(PlanStep(ids[occ], act.name, act.args))
+    # a split-off part task (grounding.split) is no task of the domain: its children take
+    # its place among its parent's
+    part = {occ for occ, _, _ in decs if occ != 0 and is_part(model.tasks[task_of[occ] - na].name)}
+    kids_of = {occ: kids for occ, _, kids in decs}
     for occ, _, _ in decs:
-        if occ != 0:
+        if occ != 0 and occ not in part:
             ids[occ] = len(ids)
+
+    def shown(kids: tuple[int, ...]) -> list[int]:
+        out: list[int] = []
+        for k in kids:
+            if k in part:
+                out += shown(kids_of[k])
+            elif k in ids:
+                out.append(ids[k])
+        return out
+
     roots: tuple[int, ...] = ()
     out_decs: list[Decomposition] = []
     for occ, mi, kids in decs:
-        visible = tuple(ids[k] for k in kids if k in ids)
+        if occ in part:
+            continue
+        visible = tuple(shown(kids))
         if occ == 0:
             roots = visible
             continue

@@ -108,7 +108,9 @@ def ground_with_all_actions(
     """Ground with every reachable action kept (see the module docstring).  Raises what
     :func:`hddl.planner.grounding.ground` raises."""
     d2, p2 = augment(domain, problem)
-    model = ground(d2, p2, deadline=deadline, limits=limits)
+    # no splitting: an inserted action may run between a method's precondition and its first
+    # subtask, where a split method would check the rest of its precondition
+    model = ground(d2, p2, deadline=deadline, limits=limits, split=False)
     # cut the insertion task off again: the search starts from the original network only.
     # The method stays in the list (ids are positions) but now decomposes the insertion task
     # itself, which is harmless: that task is unreachable and already costs one action.

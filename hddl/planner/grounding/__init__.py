@@ -61,6 +61,7 @@ from .model import (
 )
 from .pruning import _prune
 from .reachability import lift_actions, reachable
+from .split import PART_PREFIX, inline, is_part
 
 __all__ = [
     "GF",
@@ -73,9 +74,11 @@ __all__ = [
     "GroundModel",
     "GroundTask",
     "GroundTimeout",
+    "PART_PREFIX",
     "Structure",
     "eval_formula",
     "ground",
+    "is_part",
 ]
 
 
@@ -88,6 +91,7 @@ def ground(
     bottom_up_limit: int = 100_000,
     top_down_limit: int = 300_000,
     limits: Limits | None = None,
+    split: bool = True,
 ) -> GroundModel:
     """Ground ``problem`` over ``domain`` with reachability pruning.
 
@@ -100,12 +104,17 @@ def ground(
     Raises :class:`GroundError` on input the planner cannot handle (or beyond ``max_methods``
     methods), :class:`GroundTimeout` when ``deadline`` (a ``time.monotonic()`` value) passes and
     :class:`GroundMemout` when the memory limit of ``limits`` is exceeded (``limits``, shared
-    with the search, takes the place of ``deadline``).
+    with the search, takes the place of ``deadline``).  ``split`` grounds the local choices
+    of methods apart (:mod:`.split`; only where every network is totally ordered; off for
+    task insertion, where actions may run between a method's precondition and its first
+    subtask).
     """
     if limits is None:
         limits = Limits(deadline if deadline is not None else INF)
     try:
-        return _ground(domain, problem, limits, max_methods, bottom_up_limit, top_down_limit)
+        return _ground(
+            domain, problem, limits, max_methods, bottom_up_limit, top_down_limit, split
+        )
     except Stop as stop:
         if stop.outcome == "memout":
             raise GroundMemout from None
@@ -119,6 +128,7 @@ def _ground(
     max_methods: int,
     bottom_up_limit: int,
     top_down_limit: int,
+    split: bool,
 ) -> GroundModel:
     t0 = time.monotonic()
     if problem.htn is None:
@@ -136,10 +146,12 @@ def _ground(
     t_actions = time.monotonic()
     limits.check()
 
-    lms, total_order = lift_methods(g, inst, domain, problem)
+    lms, total_order, placed = lift_methods(g, inst, domain, problem, split)
     raw_methods, mode = ground_methods(
         g, lms, facts, acts.relations, max_methods, bottom_up_limit, top_down_limit
     )
+    n_split = len(raw_methods)
+    raw_methods = inline(lms, placed, raw_methods)
     t_methods = time.monotonic()
     limits.check()
     limits.check_memory()
@@ -154,7 +166,8 @@ def _ground(
             "time_methods": t_methods - t_actions,
             "time_prune": t_end - t_methods,
             "lifted_action_bindings": sum(len(b) for b in bindings),
-            "raw_methods": len(raw_methods),
+            "raw_methods": n_split,
+            "split_methods": len(placed),
             "method_grounding": mode,
         }
     )

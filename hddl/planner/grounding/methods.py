@@ -41,6 +41,7 @@ from ..limits import Limits
 from .core import CTerm, JoinOverflow, _Grounder, _Literal, _Relation
 from .formulas import _formula_vars, _Instantiator, _positive_atoms
 from .model import GF, TOP_NAME, GroundError
+from .split import Placed, Split, split_method
 
 if TYPE_CHECKING:
     from dataclasses import dataclass
@@ -122,6 +123,9 @@ class _LM:
     compound: set[str]
     pre: Callable[[tuple[int, ...]], GF]
     cons: Callable[[tuple[int, ...]], bool] | None
+    #: False for an original method that is grounded split (:mod:`.split`): compiled for
+    #: :func:`~.split.inline`, never joined itself
+    joined: bool = True
 
 
 def _row(terms: tuple[CTerm, ...], b: tuple[int, ...]) -> tuple[int, ...]:
@@ -140,6 +144,8 @@ def _bottom_up(
     while True:
         new_tasks: set[str] = set()
         for li, lm in enumerate(domain_lms):
+            if not lm.joined:
+                continue
             if changed_tasks is not None and not (lm.compound & changed_tasks):
                 continue
             seen = seen_bindings[li]
@@ -227,7 +233,8 @@ def _top_down(
     raw: list[RawMethod] = []
     by_task: dict[str, list[int]] = {}
     for li, lm in enumerate(lms[:-1]):
-        by_task.setdefault(key(lm.m.task), []).append(li)
+        if lm.joined:
+            by_task.setdefault(key(lm.m.task), []).append(li)
     local = [[lit for lit in lm.literals if not lit.rel.startswith(_TASK_REL)] for lm in lms]
     seen: set[tuple[str, tuple[int, ...]]] = set()
     todo: list[tuple[str, tuple[int, ...]]] = []
@@ -294,11 +301,36 @@ def top_method(problem: ast.Problem) -> ast.Method:
     )
 
 
+def _splits(
+    g: _Grounder, methods_src: list[ast.Method], top: ast.Method
+) -> dict[int, Split]:
+    """The methods to ground split (:mod:`.split`), by position: none unless every network,
+    the initial one too, is totally ordered.  Registers the part tasks."""
+    for m in [*methods_src, top]:
+        where = "the initial task network" if m is top else f"method {m.name}"
+        if _network_preds(m.network, where, g.limits)[1] is not None:
+            return {}
+    out: dict[int, Split] = {}
+    for i, m in enumerate(methods_src):
+        g.limits.step()
+        sp = split_method(m, i)
+        if sp is not None and key(sp.task.name) not in g.tasks:
+            g.tasks[key(sp.task.name)] = sp.task
+            out[i] = sp
+    return out
+
+
 def lift_methods(
-    g: _Grounder, inst: _Instantiator, domain: ast.Domain, problem: ast.Problem
-) -> tuple[list[_LM], bool]:
-    """The domain's methods and then the top method, compiled for joins; and whether every
-    network is totally ordered.  Raises :class:`GroundError` on undeclared names and arities."""
+    g: _Grounder,
+    inst: _Instantiator,
+    domain: ast.Domain,
+    problem: ast.Problem,
+    split: bool = False,
+) -> tuple[list[_LM], bool, list[Placed]]:
+    """The domain's methods and then the top method, compiled for joins; whether every
+    network is totally ordered; and, with ``split``, the methods grounded split (each original
+    is followed by its outer and its part method).  Raises :class:`GroundError` on undeclared
+    names and arities."""
     assert problem.htn is not None
     limits = g.limits
     top = top_method(problem)
@@ -316,9 +348,19 @@ def lift_methods(
                 f"subtask ({st.task} ...) names neither a task nor an action", st.span
             )
 
+    splits = _splits(g, methods_src, top) if split else {}
+    queue: list[ast.Method] = []
+    for i, m in enumerate(methods_src):
+        queue.append(m)
+        sp = splits.get(i)
+        if sp is not None:
+            queue += [sp.outer, sp.part]
+    # a part method follows its original and its outer method in ``queue``
+    by_part = {id(sp.part): sp for sp in splits.values()}
     lms: list[_LM] = []
+    placed: list[Placed] = []
     total_order = True
-    for m in [*methods_src, top]:
+    for m in [*queue, top]:
         where = "the initial task network" if m is top else f"method {m.name}"
         var_keys = [key(p.name) for p in m.parameters]
         vindex = {k: i for i, k in enumerate(var_keys)}
@@ -388,7 +430,17 @@ def lift_methods(
         lms.append(
             _LM(m, var_keys, domains, mlits, head, sub_terms, preds, compound, pre_fn, cons_fn)
         )
-    return lms, total_order
+        sp = by_part.get(id(m))
+        if sp is not None:
+            whole, outer, part = lms[-3:]
+            whole.joined = False
+            # the original's domains hold what its head's task types allow
+            outer.domains = [whole.domains[i] for i in sp.outer_vars]
+            part.domains = [whole.domains[i] for i in sp.part_vars]
+            n = len(lms)
+            placed.append(Placed(sp, n - 3, n - 2, n - 1))
+    return lms, total_order, placed
+
 
 
 def ground_methods(
