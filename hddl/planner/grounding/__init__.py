@@ -141,23 +141,30 @@ def _ground(
     limits.check()
     limits.check_memory()
 
-    inst = _Instantiator(g, facts)
-    acts = Actions(g, inst, lifted, bindings)
-    t_actions = time.monotonic()
-    limits.check()
+    def methods_stage(split: bool) -> tuple[GroundModel, int, int, str, float, float]:
+        inst = _Instantiator(g, facts)
+        acts = Actions(g, inst, lifted, bindings)
+        t_actions = time.monotonic()
+        limits.check()
+        lms, total_order, placed = lift_methods(g, inst, domain, problem, split)
+        raw_methods, mode = ground_methods(
+            g, lms, facts, acts.relations, max_methods, bottom_up_limit, top_down_limit
+        )
+        n_raw = len(raw_methods)
+        raw_methods = inline(lms, placed, raw_methods)
+        t_methods = time.monotonic()
+        limits.check()
+        limits.check_memory()
+        model = build_model(g, inst, acts, lms, raw_methods, problem, total_order)
+        return _prune(model, limits), len(placed), n_raw, mode, t_actions, t_methods
 
-    lms, total_order, placed = lift_methods(g, inst, domain, problem, split)
-    raw_methods, mode = ground_methods(
-        g, lms, facts, acts.relations, max_methods, bottom_up_limit, top_down_limit
-    )
-    n_split = len(raw_methods)
-    raw_methods = inline(lms, placed, raw_methods)
-    t_methods = time.monotonic()
-    limits.check()
-    limits.check_memory()
-
-    model = build_model(g, inst, acts, lms, raw_methods, problem, total_order)
-    model = _prune(model, limits)
+    model, n_split, n_raw, mode, t_actions, t_methods = methods_stage(split)
+    if n_split and not _split_pays(model):
+        # joined back, the part tasks give no more methods: the unsplit grounding is as small,
+        # and it is the model (numbering included) of a grounder that never splits
+        for k in [k for k in g.tasks if is_part(k)]:
+            del g.tasks[k]
+        model, n_split, n_raw, mode, t_actions, t_methods = methods_stage(False)
     t_end = time.monotonic()
     model.stats.update(
         {
@@ -166,9 +173,26 @@ def _ground(
             "time_methods": t_methods - t_actions,
             "time_prune": t_end - t_methods,
             "lifted_action_bindings": sum(len(b) for b in bindings),
-            "raw_methods": n_split,
-            "split_methods": len(placed),
+            "raw_methods": n_raw,
+            "split_methods": n_split,
             "method_grounding": mode,
         }
     )
     return model
+
+
+def _split_pays(model: GroundModel) -> bool:
+    """Whether the part tasks of the pruned model save methods: a part task instance with
+    ``k`` methods and ``u`` users costs ``u + k`` methods split and ``u * k`` joined back."""
+    na = len(model.actions)
+    users = [0] * len(model.tasks)
+    for m in model.methods:
+        for s in m.subtasks:
+            if s >= na:
+                users[s - na] += 1
+    gain = sum(
+        users[i] * len(t.methods) - users[i] - len(t.methods)
+        for i, t in enumerate(model.tasks)
+        if is_part(t.name)
+    )
+    return gain > 0
