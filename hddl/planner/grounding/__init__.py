@@ -141,14 +141,17 @@ def _ground(
     limits.check()
     limits.check_memory()
 
-    def methods_stage(split: bool) -> tuple[GroundModel, int, int, str, float, float]:
+    def methods_stage(
+        split: bool, first_stage: int
+    ) -> tuple[GroundModel, int, int, str, int, float, float]:
         inst = _Instantiator(g, facts)
         acts = Actions(g, inst, lifted, bindings)
         t_actions = time.monotonic()
         limits.check()
         lms, total_order, placed = lift_methods(g, inst, domain, problem, split)
-        raw_methods, mode = ground_methods(
-            g, lms, facts, acts.relations, max_methods, bottom_up_limit, top_down_limit
+        raw_methods, mode, stage = ground_methods(
+            g, lms, facts, acts.relations, max_methods, bottom_up_limit, top_down_limit,
+            first_stage,
         )
         n_raw = len(raw_methods)
         raw_methods = inline(lms, placed, raw_methods)
@@ -156,15 +159,18 @@ def _ground(
         limits.check()
         limits.check_memory()
         model = build_model(g, inst, acts, lms, raw_methods, problem, total_order)
-        return _prune(model, limits), len(placed), n_raw, mode, t_actions, t_methods
+        return _prune(model, limits), len(placed), n_raw, mode, stage, t_actions, t_methods
 
-    model, n_split, n_raw, mode, t_actions, t_methods = methods_stage(split)
+    model, n_split, n_raw, mode, stage, t_actions, t_methods = methods_stage(split, 0)
     if n_split and not _split_pays(model):
         # joined back, the part tasks give no more methods: the unsplit grounding is as small,
         # and it is the model (numbering included) of a grounder that never splits
         for k in [k for k in g.tasks if is_part(k)]:
             del g.tasks[k]
-        model, n_split, n_raw, mode, t_actions, t_methods = methods_stage(False)
+        # a stage the split grounding outgrew, the unsplit one (whose instances are the
+        # products of the split ones) would most likely outgrow too: its budget is not spent
+        # again (the stages give the same model after pruning; only the numbering may differ)
+        model, n_split, n_raw, mode, stage, t_actions, t_methods = methods_stage(False, stage)
     t_end = time.monotonic()
     model.stats.update(
         {

@@ -451,31 +451,35 @@ def ground_methods(
     max_methods: int,
     bottom_up_limit: int,
     top_down_limit: int,
-) -> tuple[list[RawMethod], str]:
-    """The raw method instances and the direction that produced them: bottom-up up to
-    ``bottom_up_limit`` methods; beyond, top-down up to ``top_down_limit``; beyond that too,
-    bottom-up again up to ``max_methods``.  Either direction alone is complete (what the other
-    would exclude, the pruning removes), so the order only decides the cost: a bottom-up pass
-    explodes where a task has many parameters of which the initial network fixes most (a
-    cross product of independent subtask instances), a top-down pass where methods have
-    variables that only compound subtasks bind (enumerated over their types)."""
+    first_stage: int = 0,
+) -> tuple[list[RawMethod], str, int]:
+    """The raw method instances, the direction that produced them and its stage: bottom-up up
+    to ``bottom_up_limit`` methods (stage 0); beyond, top-down up to ``top_down_limit``
+    (stage 1); beyond that too, bottom-up again up to ``max_methods`` (stage 2).  Either
+    direction alone is complete (what the other would exclude, the pruning removes), so the
+    order only decides the cost: a bottom-up pass explodes where a task has many parameters of
+    which the initial network fixes most (a cross product of independent subtask instances), a
+    top-down pass where methods have variables that only compound subtasks bind (enumerated
+    over their types).  ``first_stage`` skips the stages before it."""
     rels: dict[str, _Relation] = dict(facts)
     rels.update({_ACTION_REL + k: rel for k, rel in action_relations.items()})
     for k in g.tasks:
         rels[_TASK_REL + k] = _Relation()
+    if first_stage <= 0:
+        try:
+            return _bottom_up(g, lms, rels, min(max_methods, bottom_up_limit)), "bottom-up", 0
+        except _TooMany:
+            pass
+        for k in g.tasks:  # the bottom-up pass filled them
+            rels[_TASK_REL + k] = _Relation()
+    if first_stage <= 1:
+        try:
+            return _top_down(g, lms, rels, min(max_methods, top_down_limit)), "top-down", 1
+        except _TooMany:
+            if top_down_limit >= max_methods:
+                raise GroundError(_too_many(max_methods)) from None
     try:
-        return _bottom_up(g, lms, rels, min(max_methods, bottom_up_limit)), "bottom-up"
-    except _TooMany:
-        pass
-    try:
-        return _top_down(g, lms, rels, min(max_methods, top_down_limit)), "top-down"
-    except _TooMany:
-        if top_down_limit >= max_methods:
-            raise GroundError(_too_many(max_methods)) from None
-    for k in g.tasks:  # the first bottom-up pass filled them
-        rels[_TASK_REL + k] = _Relation()
-    try:
-        return _bottom_up(g, lms, rels, max_methods), "bottom-up"
+        return _bottom_up(g, lms, rels, max_methods), "bottom-up", 2
     except _TooMany:
         raise GroundError(_too_many(max_methods)) from None
 
