@@ -191,3 +191,21 @@ def test_minecraft_player_grounds_a_tenth_of_the_methods() -> None:
     assert len(g.methods) < 20_000, len(g.methods)
     assert g.stats["raw_methods"] < 40_000, g.stats["raw_methods"]
     assert lim.steps < 1_600_000, lim.steps
+
+
+def test_planning_a_split_model_leaves_no_cyclic_garbage() -> None:
+    """plan() pauses the cyclic collector; splicing the part tasks out of the plan must not
+    build reference cycles."""
+    import gc
+
+    d, p = hddl.parse_domain(SNACK), _snack_problem(3)
+    gc.collect()
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        r = hddl.plan(d, p, max_nodes=10_000)
+        assert r.status is hddl.PlanStatus.SOLVED
+        assert gc.collect() == 0
+    finally:
+        if was:
+            gc.enable()

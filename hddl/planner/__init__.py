@@ -278,10 +278,14 @@ def build_plan(model: GroundModel, ops: list[Op], total_order: bool) -> Plan:
             ids[occ] = len(ids)
 
     def shown(kids: tuple[int, ...]) -> list[int]:
+        # iterative (a recursive closure would be a reference cycle: plan() pauses the
+        # cyclic collector)
         out: list[int] = []
-        for k in kids:
+        todo = list(reversed(kids))
+        while todo:
+            k = todo.pop()
             if k in part:
-                out += shown(kids_of[k])
+                todo.extend(reversed(kids_of[k]))
             elif k in ids:
                 out.append(ids[k])
         return out
