@@ -187,9 +187,9 @@ def test_minecraft_player_grounds_a_tenth_of_the_methods() -> None:
     d, p = _ipc("Minecraft-Player", "p-003-003-003-003.hddl")
     lim = Limits()
     g = ground(d, p, limits=lim)
-    assert g.stats["split_methods"] > 0
+    assert int(g.stats["split_methods"]) > 0
     assert len(g.methods) < 20_000, len(g.methods)
-    assert g.stats["raw_methods"] < 40_000, g.stats["raw_methods"]
+    assert int(g.stats["raw_methods"]) < 40_000, g.stats["raw_methods"]
     assert lim.steps < 1_600_000, lim.steps
 
 

@@ -10,6 +10,10 @@ The grounder turns the lifted AST into a :class:`GroundModel` the search works o
 * :mod:`.actions` — an action is instantiated on demand, its full precondition simplified
   against the static facts (:mod:`.formulas`: equality, negation, ``forall``/``exists``
   expanded, disjunction and implication kept as small formula trees);
+* :mod:`.split` — in totally ordered models, a method's local choice (variables only its
+  precondition and first subtask use) becomes the method of a task of its own, so instances
+  add up instead of multiplying; joined back after grounding where that costs nothing, and
+  grounded unsplit again when splitting saves no methods at all;
 * :mod:`.methods` — methods bottom-up by a join over the ground instances of their subtasks and
   their positive preconditions, iterated to a fixpoint over the compound tasks and cut to
   what the initial network reaches (top-down from the initial network when that explodes, and
@@ -65,6 +69,7 @@ from .split import PART_PREFIX, inline, is_part
 
 __all__ = [
     "GF",
+    "PART_PREFIX",
     "PREC_PREFIX",
     "TOP_NAME",
     "GroundAction",
@@ -74,7 +79,6 @@ __all__ = [
     "GroundModel",
     "GroundTask",
     "GroundTimeout",
-    "PART_PREFIX",
     "Structure",
     "eval_formula",
     "ground",

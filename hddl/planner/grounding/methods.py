@@ -28,7 +28,10 @@ initial network into applicable primitives):
   that the initial network or an applied method's network contains.  The cut is closed: a
   kept instance keeps all its methods, and their compound subtasks have methods (bottom-up).
 
-So each stage yields the same model after pruning; the stages only change the cost."""
+So each stage yields the same model after pruning; the stages only change the cost.  Split
+methods (:mod:`.split`) are grounded like any other, their original compiled but never joined;
+a ground outer method with a ground part method of its part task instance is one ground
+instance of the original, so the argument above carries over."""
 
 from __future__ import annotations
 
