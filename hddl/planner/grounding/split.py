@@ -49,7 +49,11 @@ PART_PREFIX = "__part"
 
 
 def is_part(task_name: str) -> bool:
-    """Whether a ground task is a split-off part (left out of plans)."""
+    """Whether a ground task is a split-off part (left out of plans).
+
+    >>> is_part("__part3_m1_serve"), is_part("serve")
+    (True, False)
+    """
     return task_name.startswith(PART_PREFIX)
 
 
