@@ -166,11 +166,15 @@ def _ground(
         return _prune(model, limits), len(placed), n_raw, mode, stage, t_actions, t_methods
 
     model, n_split, n_raw, mode, stage, t_actions, t_methods = methods_stage(split, 0)
+    t_split = 0.0
     if n_split and not _split_pays(model):
         # joined back, the part tasks give no more methods: the unsplit grounding is as small,
         # and it is the model (numbering included) of a grounder that never splits
+        del model  # not two models in memory at once
         for k in [k for k in g.tasks if is_part(k)]:
             del g.tasks[k]
+        t_split = time.monotonic() - t_reach
+        t_reach += t_split
         # a stage the split grounding outgrew, the unsplit one (whose instances are the
         # products of the split ones) would most likely outgrow too: its budget is not spent
         # again (the stages give the same model after pruning; only the numbering may differ)
@@ -178,7 +182,9 @@ def _ground(
     t_end = time.monotonic()
     model.stats.update(
         {
-            "time_reachability": t_reach - t0,
+            "time_reachability": t_reach - t_split - t0,
+            # a split grounding that saved nothing, before the unsplit one
+            "time_split_discarded": t_split,
             "time_actions": t_actions - t_reach,
             "time_methods": t_methods - t_actions,
             "time_prune": t_end - t_methods,
