@@ -209,3 +209,14 @@ def test_planning_a_split_model_leaves_no_cyclic_garbage() -> None:
     finally:
         if was:
             gc.enable()
+
+
+def test_a_split_that_does_not_halve_the_methods_is_ground_unsplit() -> None:
+    """Two of everything, one tray: 16 methods unsplit, 4 + 8 split.  Not worth another method
+    order (the searches break ties by it): the grounder keeps the unsplit model."""
+    d, p = hddl.parse_domain(SNACK), _snack_problem(2, trays=1)
+    a, b = ground(d, p), ground(d, p, split=False)
+    assert a.stats["split_methods"] == 0 and _domain_methods(b) == 16
+    assert [(m.name, m.task, m.subtasks) for m in a.methods] == [
+        (m.name, m.task, m.subtasks) for m in b.methods
+    ]

@@ -168,8 +168,8 @@ def _ground(
     model, n_split, n_raw, mode, stage, t_actions, t_methods = methods_stage(split, 0)
     t_split = 0.0
     if n_split and not _split_pays(model):
-        # joined back, the part tasks give no more methods: the unsplit grounding is as small,
-        # and it is the model (numbering included) of a grounder that never splits
+        # joined back, the part tasks would not double the methods: the unsplit grounding is
+        # ground instead, the model (numbering included) of a grounder that never splits
         del model  # not two models in memory at once
         for k in [k for k in g.tasks if is_part(k)]:
             del g.tasks[k]
@@ -198,8 +198,11 @@ def _ground(
 
 
 def _split_pays(model: GroundModel) -> bool:
-    """Whether the part tasks of the pruned model save methods: a part task instance with
-    ``k`` methods and ``u`` users costs ``u + k`` methods split and ``u * k`` joined back."""
+    """Whether splitting at least halves the methods of the pruned model: a part task instance
+    with ``k`` methods and ``u`` users costs ``u + k`` methods split and ``u * k`` joined back.
+    A smaller saving is not worth it: the split model's methods come in another order, which
+    the searches break ties by (a learned domain's depth-first search then found a 510-step
+    plan instead of a 20-step one)."""
     na = len(model.actions)
     users = [0] * len(model.tasks)
     for m in model.methods:
@@ -211,4 +214,4 @@ def _split_pays(model: GroundModel) -> bool:
         for i, t in enumerate(model.tasks)
         if is_part(t.name)
     )
-    return gain > 0
+    return gain >= len(model.methods)

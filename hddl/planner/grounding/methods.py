@@ -332,7 +332,7 @@ def lift_methods(
 ) -> tuple[list[_LM], bool, list[Placed]]:
     """The domain's methods and then the top method, compiled for joins; whether every
     network is totally ordered; and, with ``split``, the methods grounded split (each original
-    is followed by its outer and its part method).  Raises :class:`GroundError` on undeclared
+    comes between its part and its outer method).  Raises :class:`GroundError` on undeclared
     names and arities."""
     assert problem.htn is not None
     limits = g.limits
@@ -354,12 +354,12 @@ def lift_methods(
     splits = _splits(g, methods_src, top) if split else {}
     queue: list[ast.Method] = []
     for i, m in enumerate(methods_src):
-        queue.append(m)
         sp = splits.get(i)
-        if sp is not None:
-            queue += [sp.outer, sp.part]
-    # a part method follows its original and its outer method in ``queue``
-    by_part = {id(sp.part): sp for sp in splits.values()}
+        # the part method before the others, so that bottom-up its task instances exist when
+        # the outer method is joined, in the round the original would have been (the ground
+        # methods keep about the original's order, which the searches break ties by)
+        queue += [m] if sp is None else [sp.part, m, sp.outer]
+    by_outer = {id(sp.outer): sp for sp in splits.values()}
     lms: list[_LM] = []
     placed: list[Placed] = []
     total_order = True
@@ -433,15 +433,15 @@ def lift_methods(
         lms.append(
             _LM(m, var_keys, domains, mlits, head, sub_terms, preds, compound, pre_fn, cons_fn)
         )
-        sp = by_part.get(id(m))
+        sp = by_outer.get(id(m))
         if sp is not None:
-            whole, outer, part = lms[-3:]
+            part, whole, outer = lms[-3:]
             whole.joined = False
             # the original's domains hold what its head's task types allow
             outer.domains = [whole.domains[i] for i in sp.outer_vars]
             part.domains = [whole.domains[i] for i in sp.part_vars]
             n = len(lms)
-            placed.append(Placed(sp, n - 3, n - 2, n - 1))
+            placed.append(Placed(sp, n - 2, n - 1, n - 3))
     return lms, total_order, placed
 
 
