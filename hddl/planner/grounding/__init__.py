@@ -13,7 +13,7 @@ The grounder turns the lifted AST into a :class:`GroundModel` the search works o
 * :mod:`.split` — in totally ordered models, a method's local choice (variables only its
   precondition and first subtask use) becomes the method of a task of its own, so instances
   add up instead of multiplying; joined back after grounding where that costs nothing, and
-  grounded unsplit again when splitting saves no methods at all;
+  grounded unsplit again when splitting does not halve the methods;
 * :mod:`.methods` — methods bottom-up by a join over the ground instances of their subtasks and
   their positive preconditions, iterated to a fixpoint over the compound tasks and cut to
   what the initial network reaches (top-down from the initial network when that explodes, and

@@ -23,8 +23,9 @@ there is no splitting there.
 
 After grounding, :func:`inline` joins the parts back where that costs nothing (a part task
 instance with one method, or with one user): the result is then the ground method the
-original method would have given, so a domain without a real choice grounds to the same model
-as without splitting.  Plans never show the part tasks (:func:`is_part`); their subtasks are
+original method would have given; and when splitting does not halve the methods, the grounder
+grounds unsplit again, so a domain without a real choice keeps its model (and the method order
+the searches break ties by).  Plans never show the part tasks (:func:`is_part`); their subtasks are
 spliced into the outer method's decomposition.
 """
 
