@@ -10,6 +10,10 @@ The grounder turns the lifted AST into a :class:`GroundModel` the search works o
 * :mod:`.actions` — an action is instantiated on demand, its full precondition simplified
   against the static facts (:mod:`.formulas`: equality, negation, ``forall``/``exists``
   expanded, disjunction and implication kept as small formula trees);
+* :mod:`.split` — in totally ordered models, a method's local choice (variables only its
+  precondition and first subtask use) becomes the method of a task of its own, so instances
+  add up instead of multiplying; joined back after grounding where that costs nothing, and
+  grounded unsplit again when splitting does not halve the methods;
 * :mod:`.methods` — methods bottom-up by a join over the ground instances of their subtasks and
   their positive preconditions, iterated to a fixpoint over the compound tasks and cut to
   what the initial network reaches (top-down from the initial network when that explodes, and
@@ -61,9 +65,11 @@ from .model import (
 )
 from .pruning import _prune
 from .reachability import lift_actions, reachable
+from .split import PART_PREFIX, inline, is_part
 
 __all__ = [
     "GF",
+    "PART_PREFIX",
     "PREC_PREFIX",
     "TOP_NAME",
     "GroundAction",
@@ -76,6 +82,7 @@ __all__ = [
     "Structure",
     "eval_formula",
     "ground",
+    "is_part",
 ]
 
 
@@ -88,6 +95,7 @@ def ground(
     bottom_up_limit: int = 100_000,
     top_down_limit: int = 300_000,
     limits: Limits | None = None,
+    split: bool = True,
 ) -> GroundModel:
     """Ground ``problem`` over ``domain`` with reachability pruning.
 
@@ -100,12 +108,17 @@ def ground(
     Raises :class:`GroundError` on input the planner cannot handle (or beyond ``max_methods``
     methods), :class:`GroundTimeout` when ``deadline`` (a ``time.monotonic()`` value) passes and
     :class:`GroundMemout` when the memory limit of ``limits`` is exceeded (``limits``, shared
-    with the search, takes the place of ``deadline``).
+    with the search, takes the place of ``deadline``).  ``split`` grounds the local choices
+    of methods apart (:mod:`.split`; only where every network is totally ordered; off for
+    task insertion, where actions may run between a method's precondition and its first
+    subtask).
     """
     if limits is None:
         limits = Limits(deadline if deadline is not None else INF)
     try:
-        return _ground(domain, problem, limits, max_methods, bottom_up_limit, top_down_limit)
+        return _ground(
+            domain, problem, limits, max_methods, bottom_up_limit, top_down_limit, split
+        )
     except Stop as stop:
         if stop.outcome == "memout":
             raise GroundMemout from None
@@ -119,6 +132,7 @@ def _ground(
     max_methods: int,
     bottom_up_limit: int,
     top_down_limit: int,
+    split: bool,
 ) -> GroundModel:
     t0 = time.monotonic()
     if problem.htn is None:
@@ -131,31 +145,73 @@ def _ground(
     limits.check()
     limits.check_memory()
 
-    inst = _Instantiator(g, facts)
-    acts = Actions(g, inst, lifted, bindings)
-    t_actions = time.monotonic()
-    limits.check()
+    def methods_stage(
+        split: bool, first_stage: int
+    ) -> tuple[GroundModel, int, int, str, int, float, float]:
+        inst = _Instantiator(g, facts)
+        acts = Actions(g, inst, lifted, bindings)
+        t_actions = time.monotonic()
+        limits.check()
+        lms, total_order, placed = lift_methods(g, inst, domain, problem, split)
+        raw_methods, mode, stage = ground_methods(
+            g, lms, facts, acts.relations, max_methods, bottom_up_limit, top_down_limit,
+            first_stage,
+        )
+        n_raw = len(raw_methods)
+        raw_methods = inline(lms, placed, raw_methods)
+        t_methods = time.monotonic()
+        limits.check()
+        limits.check_memory()
+        model = build_model(g, inst, acts, lms, raw_methods, problem, total_order)
+        return _prune(model, limits), len(placed), n_raw, mode, stage, t_actions, t_methods
 
-    lms, total_order = lift_methods(g, inst, domain, problem)
-    raw_methods, mode = ground_methods(
-        g, lms, facts, acts.relations, max_methods, bottom_up_limit, top_down_limit
-    )
-    t_methods = time.monotonic()
-    limits.check()
-    limits.check_memory()
-
-    model = build_model(g, inst, acts, lms, raw_methods, problem, total_order)
-    model = _prune(model, limits)
+    model, n_split, n_raw, mode, stage, t_actions, t_methods = methods_stage(split, 0)
+    t_split = 0.0
+    if n_split and not _split_pays(model):
+        # joined back, the part tasks would not double the methods: the unsplit grounding is
+        # ground instead, the model (numbering included) of a grounder that never splits
+        del model  # not two models in memory at once
+        for k in [k for k in g.tasks if is_part(k)]:
+            del g.tasks[k]
+        t_split = time.monotonic() - t_reach
+        t_reach += t_split
+        # a stage the split grounding outgrew, the unsplit one (whose instances are the
+        # products of the split ones) would most likely outgrow too: its budget is not spent
+        # again (the stages give the same model after pruning; only the numbering may differ)
+        model, n_split, n_raw, mode, stage, t_actions, t_methods = methods_stage(False, stage)
     t_end = time.monotonic()
     model.stats.update(
         {
-            "time_reachability": t_reach - t0,
+            "time_reachability": t_reach - t_split - t0,
+            # a split grounding that saved nothing, before the unsplit one
+            "time_split_discarded": t_split,
             "time_actions": t_actions - t_reach,
             "time_methods": t_methods - t_actions,
             "time_prune": t_end - t_methods,
             "lifted_action_bindings": sum(len(b) for b in bindings),
-            "raw_methods": len(raw_methods),
+            "raw_methods": n_raw,
+            "split_methods": n_split,
             "method_grounding": mode,
         }
     )
     return model
+
+
+def _split_pays(model: GroundModel) -> bool:
+    """Whether splitting at least halves the methods of the pruned model: a part task instance
+    with ``k`` methods and ``u`` users costs ``u + k`` methods split and ``u * k`` joined back.
+    A smaller saving is not worth it: the split model's methods come in another order, which
+    the searches break ties by (a learned domain's depth-first search then found a 510-step
+    plan instead of a 20-step one)."""
+    na = len(model.actions)
+    users = [0] * len(model.tasks)
+    for m in model.methods:
+        for s in m.subtasks:
+            if s >= na:
+                users[s - na] += 1
+    gain = sum(
+        users[i] * len(t.methods) - users[i] - len(t.methods)
+        for i, t in enumerate(model.tasks)
+        if is_part(t.name)
+    )
+    return gain >= len(model.methods)

@@ -28,7 +28,10 @@ initial network into applicable primitives):
   that the initial network or an applied method's network contains.  The cut is closed: a
   kept instance keeps all its methods, and their compound subtasks have methods (bottom-up).
 
-So each stage yields the same model after pruning; the stages only change the cost."""
+So each stage yields the same model after pruning; the stages only change the cost.  Split
+methods (:mod:`.split`) are grounded like any other, their original compiled but never joined;
+a ground outer method with a ground part method of its part task instance is one ground
+instance of the original, so the argument above carries over."""
 
 from __future__ import annotations
 
@@ -41,6 +44,7 @@ from ..limits import Limits
 from .core import CTerm, JoinOverflow, _Grounder, _Literal, _Relation
 from .formulas import _formula_vars, _Instantiator, _positive_atoms
 from .model import GF, TOP_NAME, GroundError
+from .split import Placed, Split, split_method
 
 if TYPE_CHECKING:
     from dataclasses import dataclass
@@ -122,6 +126,9 @@ class _LM:
     compound: set[str]
     pre: Callable[[tuple[int, ...]], GF]
     cons: Callable[[tuple[int, ...]], bool] | None
+    #: False for an original method that is grounded split (:mod:`.split`): compiled for
+    #: :func:`~.split.inline`, never joined itself
+    joined: bool = True
 
 
 def _row(terms: tuple[CTerm, ...], b: tuple[int, ...]) -> tuple[int, ...]:
@@ -140,6 +147,8 @@ def _bottom_up(
     while True:
         new_tasks: set[str] = set()
         for li, lm in enumerate(domain_lms):
+            if not lm.joined:
+                continue
             if changed_tasks is not None and not (lm.compound & changed_tasks):
                 continue
             seen = seen_bindings[li]
@@ -227,7 +236,8 @@ def _top_down(
     raw: list[RawMethod] = []
     by_task: dict[str, list[int]] = {}
     for li, lm in enumerate(lms[:-1]):
-        by_task.setdefault(key(lm.m.task), []).append(li)
+        if lm.joined:
+            by_task.setdefault(key(lm.m.task), []).append(li)
     local = [[lit for lit in lm.literals if not lit.rel.startswith(_TASK_REL)] for lm in lms]
     seen: set[tuple[str, tuple[int, ...]]] = set()
     todo: list[tuple[str, tuple[int, ...]]] = []
@@ -294,11 +304,36 @@ def top_method(problem: ast.Problem) -> ast.Method:
     )
 
 
+def _splits(
+    g: _Grounder, methods_src: list[ast.Method], top: ast.Method
+) -> dict[int, Split]:
+    """The methods to ground split (:mod:`.split`), by position: none unless every network,
+    the initial one too, is totally ordered.  Registers the part tasks."""
+    for m in [*methods_src, top]:
+        where = "the initial task network" if m is top else f"method {m.name}"
+        if _network_preds(m.network, where, g.limits)[1] is not None:
+            return {}
+    out: dict[int, Split] = {}
+    for i, m in enumerate(methods_src):
+        g.limits.step()
+        sp = split_method(m, i)
+        if sp is not None and key(sp.task.name) not in g.tasks:
+            g.tasks[key(sp.task.name)] = sp.task
+            out[i] = sp
+    return out
+
+
 def lift_methods(
-    g: _Grounder, inst: _Instantiator, domain: ast.Domain, problem: ast.Problem
-) -> tuple[list[_LM], bool]:
-    """The domain's methods and then the top method, compiled for joins; and whether every
-    network is totally ordered.  Raises :class:`GroundError` on undeclared names and arities."""
+    g: _Grounder,
+    inst: _Instantiator,
+    domain: ast.Domain,
+    problem: ast.Problem,
+    split: bool = False,
+) -> tuple[list[_LM], bool, list[Placed]]:
+    """The domain's methods and then the top method, compiled for joins; whether every
+    network is totally ordered; and, with ``split``, the methods grounded split (each original
+    comes between its part and its outer method).  Raises :class:`GroundError` on undeclared
+    names and arities."""
     assert problem.htn is not None
     limits = g.limits
     top = top_method(problem)
@@ -316,9 +351,19 @@ def lift_methods(
                 f"subtask ({st.task} ...) names neither a task nor an action", st.span
             )
 
+    splits = _splits(g, methods_src, top) if split else {}
+    queue: list[ast.Method] = []
+    for i, m in enumerate(methods_src):
+        sp = splits.get(i)
+        # the part method before the others, so that bottom-up its task instances exist when
+        # the outer method is joined, in the round the original would have been (the ground
+        # methods keep about the original's order, which the searches break ties by)
+        queue += [m] if sp is None else [sp.part, m, sp.outer]
+    by_outer = {id(sp.outer): sp for sp in splits.values()}
     lms: list[_LM] = []
+    placed: list[Placed] = []
     total_order = True
-    for m in [*methods_src, top]:
+    for m in [*queue, top]:
         where = "the initial task network" if m is top else f"method {m.name}"
         var_keys = [key(p.name) for p in m.parameters]
         vindex = {k: i for i, k in enumerate(var_keys)}
@@ -388,7 +433,17 @@ def lift_methods(
         lms.append(
             _LM(m, var_keys, domains, mlits, head, sub_terms, preds, compound, pre_fn, cons_fn)
         )
-    return lms, total_order
+        sp = by_outer.get(id(m))
+        if sp is not None:
+            part, whole, outer = lms[-3:]
+            whole.joined = False
+            # the original's domains hold what its head's task types allow
+            outer.domains = [whole.domains[i] for i in sp.outer_vars]
+            part.domains = [whole.domains[i] for i in sp.part_vars]
+            n = len(lms)
+            placed.append(Placed(sp, n - 2, n - 1, n - 3))
+    return lms, total_order, placed
+
 
 
 def ground_methods(
@@ -399,31 +454,35 @@ def ground_methods(
     max_methods: int,
     bottom_up_limit: int,
     top_down_limit: int,
-) -> tuple[list[RawMethod], str]:
-    """The raw method instances and the direction that produced them: bottom-up up to
-    ``bottom_up_limit`` methods; beyond, top-down up to ``top_down_limit``; beyond that too,
-    bottom-up again up to ``max_methods``.  Either direction alone is complete (what the other
-    would exclude, the pruning removes), so the order only decides the cost: a bottom-up pass
-    explodes where a task has many parameters of which the initial network fixes most (a
-    cross product of independent subtask instances), a top-down pass where methods have
-    variables that only compound subtasks bind (enumerated over their types)."""
+    first_stage: int = 0,
+) -> tuple[list[RawMethod], str, int]:
+    """The raw method instances, the direction that produced them and its stage: bottom-up up
+    to ``bottom_up_limit`` methods (stage 0); beyond, top-down up to ``top_down_limit``
+    (stage 1); beyond that too, bottom-up again up to ``max_methods`` (stage 2).  Either
+    direction alone is complete (what the other would exclude, the pruning removes), so the
+    order only decides the cost: a bottom-up pass explodes where a task has many parameters of
+    which the initial network fixes most (a cross product of independent subtask instances), a
+    top-down pass where methods have variables that only compound subtasks bind (enumerated
+    over their types).  ``first_stage`` skips the stages before it."""
     rels: dict[str, _Relation] = dict(facts)
     rels.update({_ACTION_REL + k: rel for k, rel in action_relations.items()})
     for k in g.tasks:
         rels[_TASK_REL + k] = _Relation()
+    if first_stage <= 0:
+        try:
+            return _bottom_up(g, lms, rels, min(max_methods, bottom_up_limit)), "bottom-up", 0
+        except _TooMany:
+            pass
+        for k in g.tasks:  # the bottom-up pass filled them
+            rels[_TASK_REL + k] = _Relation()
+    if first_stage <= 1:
+        try:
+            return _top_down(g, lms, rels, min(max_methods, top_down_limit)), "top-down", 1
+        except _TooMany:
+            if top_down_limit >= max_methods:
+                raise GroundError(_too_many(max_methods)) from None
     try:
-        return _bottom_up(g, lms, rels, min(max_methods, bottom_up_limit)), "bottom-up"
-    except _TooMany:
-        pass
-    try:
-        return _top_down(g, lms, rels, min(max_methods, top_down_limit)), "top-down"
-    except _TooMany:
-        if top_down_limit >= max_methods:
-            raise GroundError(_too_many(max_methods)) from None
-    for k in g.tasks:  # the first bottom-up pass filled them
-        rels[_TASK_REL + k] = _Relation()
-    try:
-        return _bottom_up(g, lms, rels, max_methods), "bottom-up"
+        return _bottom_up(g, lms, rels, max_methods), "bottom-up", 2
     except _TooMany:
         raise GroundError(_too_many(max_methods)) from None
 
