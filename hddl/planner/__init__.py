@@ -36,7 +36,7 @@ from .search import search as _search
 
 __all__ = ["Insertion", "PlanResult", "PlanStats", "PlanStatus", "build_plan", "plan"]
 
-SEARCHES = ("auto", "dfs", "gbfs", "tabled", "orbit")
+SEARCHES = ("auto", "dfs", "gbfs", "gbfs-rc", "tabled", "orbit")
 
 
 def _load(obj: Domain | Problem | str | Path, kind: str, limits: Limits) -> Domain | Problem:

@@ -29,13 +29,14 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from collections.abc import Generator, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import field
 from typing import TYPE_CHECKING, Any, Protocol, TypeVar, Union
 
 from .grounding import GroundModel
 from .heuristic import StateAware, min_actions
 from .limits import Limits, Stop
+from .relaxed import OrderedReachability, RelaxedComposition
 from .symmetry import Symmetry
 from .tabled import tabled_search
 
@@ -385,11 +386,22 @@ def _portfolio(
     return SearchResult(Outcome.BOUNDED), names
 
 
-def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> Run:
-    """Greedy best-first search on the state-aware heuristic (the static one on large models);
-    ties go to smaller networks, then to the older node.  Dead ends (infinite estimate) are
+def _gbfs(
+    rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float], heuristic: str = "state"
+) -> Run:
+    """Greedy best-first search on the state-aware heuristic (the static one on large models)
+    or, with ``heuristic="rc"``, on the relaxed composition's FF estimate (:mod:`.relaxed`);
+    ties go to smaller networks, then to the newer node.  Dead ends (infinite estimate) are
     dropped, which is sound: the estimate is infinite only when no refinement can succeed."""
-    hs = StateAware(model) if len(model.methods) + len(model.actions) <= STATE_HEURISTIC_LIMIT else None
+    ops = len(model.methods) + len(model.actions)
+    hs: Callable[[int, Sequence[int]], float] | None = None
+    if heuristic == "rc":
+        hs = RelaxedComposition(model)
+    elif ops <= STATE_HEURISTIC_LIMIT:
+        hs = StateAware(model)
+    # partially ordered networks: the relaxed progression that respects their ordering prunes
+    # what the unordered estimates cannot see (a method precondition only later tasks achieve)
+    ordered = OrderedReachability(model) if isinstance(rep, _PO) and ops <= STATE_HEURISTIC_LIMIT else None
     start = _start(rep, model)
     if isinstance(start, SearchResult):
         return start
@@ -426,7 +438,7 @@ def _gbfs(rep: _Rep[N], model: GroundModel, limits: Limits, h: list[float]) -> R
             visited.add(k)
             ts = rep.tasks(n2)
             value = hs(s2, ts) if hs is not None else sum(h[t] for t in ts)
-            if value == INF:
+            if value == INF or (ordered is not None and ordered.dead(s2, n2.tasks, n2.preds)):  # type: ignore[attr-defined]
                 continue
             j = len(states)
             states.append(s2)
@@ -493,6 +505,8 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
             used = "orbit"
         elif strategy == "gbfs":
             r, used = _run(_gbfs(rep(), model, limits, h)), "gbfs"
+        elif strategy == "gbfs-rc":
+            r, used = _run(_gbfs(rep(), model, limits, h, "rc")), "gbfs-rc"
         elif strategy == "dfs":
             r, used = _run(_dfs(rep(), model, limits)), "dfs"
         else:

@@ -1,0 +1,323 @@
+"""The relaxed-composition heuristic: FF over a classical model that includes the hierarchy.
+
+Höller, Bercher, Behnke and Biundo's relaxed composition (RC, AAAI 2018; "rc2" in PANDA's
+progression search) turns the HTN problem into a classical one whose delete relaxation sees the
+hierarchy: besides the state facts there is one fact ``reached(t)`` per task; an action keeps its
+preconditions and effects and adds ``reached(a)``; a method becomes an operator whose
+preconditions are ``reached(s)`` for each of its subtasks and whose effect is
+``reached(task)``.  A search node (state, network) then asks for ``reached(t)`` for every task
+of the network, and the problem's ``:goal`` facts, from the node's state with no ``reached``
+fact true.  A relaxed plan for that (FF style: best supporters by the additive cost, chained
+back from the goals) counts the actions *and* the decompositions the network still needs, with
+the state deciding which methods can work: a method whose actions need facts nobody can produce
+in the relaxation is never a supporter.
+
+Everything the relaxed exploration computes depends on the state only (the network enters as
+the goal), and decompositions do not change the state, so the exploration is cached per state
+and a node costs one backward chaining.  Infinity is sound: a real refinement of the network is
+a relaxed plan (actions in any order, methods bottom-up), so a node with an unreachable goal
+fact has none.  The value is an estimate, not a bound (it may overestimate), as in PANDA.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Sequence
+
+from .grounding import GroundModel
+from .heuristic import min_actions
+
+__all__ = ["RelaxedComposition"]
+
+INF = float("inf")
+
+
+def _bits(x: int) -> list[int]:
+    out: list[int] = []
+    while x:
+        low = x & -x
+        out.append(low.bit_length() - 1)
+        x ^= low
+    return out
+
+
+class RelaxedComposition:
+    """FF's relaxed-plan size in the relaxed composition of ``model`` (see the module).
+
+    ``model``'s operators are its actions (cost 1, hidden method-precondition actions 0) and its
+    methods (cost ``method_cost``).  ``h(state, tasks)`` is the cost of the relaxed plan for
+    ``reached(t)`` of every task in ``tasks`` plus the goal facts; ``inf`` when one of them is
+    unreachable.
+
+    >>> import hddl
+    >>> from hddl.planner.grounding import ground
+    >>> d = hddl.parse_domain('''(define (domain d) (:predicates (p) (q))
+    ...   (:task t) (:method m :task (t) :ordered-subtasks (and (a) (b)))
+    ...   (:action a :effect (p)) (:action b :precondition (p) :effect (q)))''')
+    >>> p = hddl.parse_problem('''(define (problem x) (:domain d)
+    ...   (:htn :ordered-subtasks (t)) (:init))''')
+    >>> model = ground(d, p)
+    >>> h = RelaxedComposition(model)
+    >>> h(model.init, [model.top])      # a, b, the method m and the initial network's method
+    4.0
+    """
+
+    #: explorations kept (one per state)
+    CACHE = 4096
+
+    def __init__(self, model: GroundModel, method_cost: float = 1.0) -> None:
+        nf = len(model.facts)
+        na = len(model.actions)
+        self.nf = nf
+        self.ntasks = na + len(model.tasks)
+        nfacts = nf + self.ntasks
+        pres: list[list[int]] = []
+        adds: list[list[int]] = []
+        costs: list[float] = []
+        for i, a in enumerate(model.actions):
+            add = a.add
+            for c in a.cond:
+                add |= c[3]
+            pres.append(_bits(a.pre_pos))
+            adds.append([*_bits(add), nf + i])
+            costs.append(0.0 if a.hidden else 1.0)
+        for m in model.methods:
+            pres.append(sorted({nf + s for s in m.subtasks}))
+            adds.append([nf + m.task])
+            costs.append(method_cost)
+        self.pres = pres
+        self.adds = adds
+        self.costs = costs
+        self.npre = [len(p) for p in pres]
+        consumers: list[list[int]] = [[] for _ in range(nfacts)]
+        for o, p in enumerate(pres):
+            for f in p:
+                consumers[f].append(o)
+        self.consumers = consumers
+        self.free = [o for o, p in enumerate(pres) if not p]
+        self.goal = _bits(model.goal_pos)
+        self.least = min_actions(model)
+        # per task, the operators (actions, then methods) of its refinements, as a bitset
+        reach = [1 << i for i in range(na)] + [0] * len(model.tasks)
+        changed = True
+        while changed:
+            changed = False
+            for mi, m in enumerate(model.methods):
+                r = reach[m.task] | 1 << (na + mi)
+                for st in m.subtasks:
+                    r |= reach[st]
+                if r != reach[m.task]:
+                    reach[m.task] = r
+                    changed = True
+        self.reach = reach
+        self._allowed: dict[int, bytearray] = {}
+        self._cache: dict[tuple[int, int], tuple[list[float], list[int]]] = {}
+
+    def _allow(self, r: int) -> bytearray:
+        got = self._allowed.get(r)
+        if got is None:
+            got = bytearray(len(self.pres))
+            for o in _bits(r):
+                got[o] = 1
+            if len(self._allowed) >= self.CACHE:
+                self._allowed.clear()
+            self._allowed[r] = got
+        return got
+
+    def explore(self, state: int, r: int = -1) -> tuple[list[float], list[int]]:
+        """Per fact (state facts, then ``reached`` facts by task id): its additive cost from
+        ``state`` using the operators in the bitset ``r`` (-1: all), and its best supporter
+        (-1: true in ``state`` or unreachable)."""
+        key = (state, r)
+        got = self._cache.get(key)
+        if got is not None:
+            return got
+        allowed = self._allow(r) if r >= 0 else bytearray(b"\x01") * len(self.pres)
+        nfacts = self.nf + self.ntasks
+        cost = [INF] * nfacts
+        sup = [-1] * nfacts
+        unmet = list(self.npre)
+        acc = [0.0] * len(unmet)
+        heap: list[tuple[float, int]] = []
+        for f in _bits(state):
+            cost[f] = 0.0
+            heap.append((0.0, f))
+        adds, costs, consumers = self.adds, self.costs, self.consumers
+        for o in self.free:
+            if not allowed[o]:
+                continue
+            v = costs[o]
+            for g in adds[o]:
+                if v < cost[g]:
+                    cost[g] = v
+                    sup[g] = o
+                    heap.append((v, g))
+        heapq.heapify(heap)
+        pop, push = heapq.heappop, heapq.heappush
+        done = bytearray(nfacts)
+        while heap:
+            c, f = pop(heap)
+            if done[f]:
+                continue
+            done[f] = 1
+            for o in consumers[f]:
+                if not allowed[o]:
+                    continue
+                acc[o] += c
+                unmet[o] -= 1
+                if not unmet[o]:
+                    v = acc[o] + costs[o]
+                    for g in adds[o]:
+                        if v < cost[g]:
+                            cost[g] = v
+                            sup[g] = o
+                            push(heap, (v, g))
+        got = (cost, sup)
+        if len(self._cache) >= self.CACHE:
+            self._cache.clear()
+        self._cache[key] = got
+        return got
+
+    def __call__(self, state: int, tasks: Sequence[int]) -> float:
+        distinct = set(tasks)
+        reach = self.reach
+        r = 0
+        for t in distinct:
+            r |= reach[t]
+        cost, sup = self.explore(state, r)
+        nf = self.nf
+        # the relaxation asks for reached(t) once however often t occurs; each further
+        # occurrence needs a refinement of its own, at least min_actions(t) actions
+        total = 0.0
+        if len(distinct) < len(tasks):
+            least = self.least
+            for t in tasks:
+                total += least[t]
+            for t in distinct:
+                total -= least[t]
+        open_facts = [nf + t for t in distinct]
+        open_facts.extend(self.goal)
+        used: set[int] = set()
+        seen: set[int] = set()
+        pres, costs = self.pres, self.costs
+        while open_facts:
+            f = open_facts.pop()
+            if f in seen:
+                continue
+            seen.add(f)
+            if cost[f] == INF:
+                return INF
+            o = sup[f]
+            if o < 0 or o in used:
+                continue
+            used.add(o)
+            total += costs[o]
+            open_facts.extend(pres[o])
+        return total
+
+
+class OrderedReachability:
+    """A dead-end test for partially ordered networks that respects their ordering.
+
+    The relaxed progression of a network: from the node's state, a primitive occurrence whose
+    predecessors are all gone is removed when its (positive) preconditions hold in the relaxed
+    state, adding its effects; a compound one whose predecessors are gone is removed at once and
+    every action of its refinements joins the pool whose delete-relaxed closure extends the
+    relaxed state.  If occurrences remain when nothing changes, no order of execution can run
+    them: a real execution only ever runs an action of an occurrence whose predecessors have all
+    finished, from a state the relaxed one includes, so it would remove them too.  Unlike the
+    unordered relaxations (:class:`RelaxedComposition`, :class:`.heuristic.StateAware`) this
+    sees a method precondition that only tasks ordered after it could make true.
+    """
+
+    CACHE = 20_000
+
+    def __init__(self, model: GroundModel) -> None:
+        na = len(model.actions)
+        self.na = na
+        self.pre = [a.pre_pos for a in model.actions]
+        self.add = []
+        for a in model.actions:
+            add = a.add
+            for c in a.cond:
+                add |= c[3]
+            self.add.append(add)
+        acts = [1 << i for i in range(na)] + [0] * len(model.tasks)
+        changed = True
+        while changed:
+            changed = False
+            for m in model.methods:
+                r = acts[m.task]
+                for st in m.subtasks:
+                    r |= acts[st]
+                if r != acts[m.task]:
+                    acts[m.task] = r
+                    changed = True
+        self.acts = acts
+        self._closure: dict[tuple[int, int], int] = {}
+
+    def _close(self, facts: int, pool: int) -> int:
+        key = (facts, pool)
+        got = self._closure.get(key)
+        if got is not None:
+            return got
+        pre, add = self.pre, self.add
+        pending = _bits(pool)
+        reached = facts
+        grow = True
+        while grow:
+            grow = False
+            rest: list[int] = []
+            for i in pending:
+                if reached & pre[i] == pre[i]:
+                    if add[i] & ~reached:
+                        reached |= add[i]
+                        grow = True
+                else:
+                    rest.append(i)
+            pending = rest
+        if len(self._closure) >= self.CACHE:
+            self._closure.clear()
+        self._closure[key] = reached
+        return reached
+
+    def dead(self, state: int, tasks: dict[int, int], preds: dict[int, frozenset[int]]) -> bool:
+        """True when the network (occurrence -> task, occurrence -> its predecessors,
+        transitively closed) cannot be progressed to the end from ``state``."""
+        na = self.na
+        pre, add, acts = self.pre, self.add, self.acts
+        left = {o: len(p) for o, p in preds.items()}
+        succs: dict[int, list[int]] = {}
+        for o, p in preds.items():
+            for q in p:
+                succs.setdefault(q, []).append(o)
+        ready = [o for o, n in left.items() if not n]
+        facts = state
+        pool = 0
+        removed = 0
+        blocked: list[int] = []
+        while True:
+            progress = False
+            for o in ready:
+                t = tasks[o]
+                if t >= na:
+                    pool |= acts[t]
+                elif facts & pre[t] == pre[t]:
+                    facts |= add[t]
+                else:
+                    blocked.append(o)
+                    continue
+                progress = True
+                removed += 1
+                for s in succs.get(o, ()):
+                    left[s] -= 1
+                    if not left[s]:
+                        blocked.append(s)
+            if pool:
+                grown = self._close(facts, pool)
+                if grown != facts:
+                    facts = grown
+                    progress = True
+            if not progress:
+                return removed < len(tasks)
+            ready, blocked = blocked, []
