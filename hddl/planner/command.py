@@ -69,9 +69,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--search",
-        choices=("auto", "dfs", "gbfs", "tabled", "orbit"),
+        choices=("auto", "dfs", "gbfs", "gbfs-rc", "tabled", "orbit"),
         default="auto",
-        help="search strategy (default auto: depth-first, greedy best-first and, on total order, tabled and orbit search, interleaved)",
+        help="search strategy (default auto: depth-first, greedy best-first (two heuristics: state-aware and relaxed composition, gbfs-rc) and, on total order, tabled and orbit search, interleaved)",
     )
     parser.add_argument(
         "--memory-mb", type=float, default=None,

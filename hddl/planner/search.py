@@ -18,7 +18,9 @@ listed under that order), so the same network reached by different interleavings
 
 Search (``auto``): iterative-deepening depth-first search (successors in increasing heuristic
 order, ties in method order; a network-length bound multiplied by 4 whenever it was hit)
-interleaved at equal CPU time with greedy best-first search on the state-aware heuristic and,
+interleaved at equal CPU time with greedy best-first search on the state-aware heuristic,
+another on the relaxed composition (:mod:`.relaxed`; both prune partially ordered networks
+that a relaxed progression respecting the ordering cannot finish), and,
 on totally ordered models, with tabled progression and orbit search (:mod:`.tabled`; on
 those with a state goal, such as the achieve-goals wrapper, the tabled and orbit searches get
 larger shares, :data:`GOAL_WEIGHTS`).  The first that finds a plan or exhausts its space
@@ -50,6 +52,9 @@ __all__ = ["Limits", "Outcome", "SearchResult", "Stop", "search"]
 INF = float("inf")
 #: models up to this many methods plus actions get the state-aware heuristic in best-first search
 STATE_HEURISTIC_LIMIT = 100_000
+#: models up to this many methods plus actions get a best-first search on the relaxed
+#: composition (:mod:`.relaxed`) in "auto"; its exploration costs that much per state
+RC_LIMIT = 20_000
 #: the first network-length bound of the iterative-deepening DFS in "auto", and the last
 DFS_BOUND = 256
 DFS_MAX_BOUND = 1 << 16
@@ -393,15 +398,18 @@ def _gbfs(
     or, with ``heuristic="rc"``, on the relaxed composition's FF estimate (:mod:`.relaxed`);
     ties go to smaller networks, then to the newer node.  Dead ends (infinite estimate) are
     dropped, which is sound: the estimate is infinite only when no refinement can succeed."""
-    ops = len(model.methods) + len(model.actions)
+    small = len(model.methods) + len(model.actions) <= STATE_HEURISTIC_LIMIT
     hs: Callable[[int, Sequence[int]], float] | None = None
     if heuristic == "rc":
         hs = RelaxedComposition(model)
-    elif ops <= STATE_HEURISTIC_LIMIT:
+    elif small:
         hs = StateAware(model)
     # partially ordered networks: the relaxed progression that respects their ordering prunes
     # what the unordered estimates cannot see (a method precondition only later tasks achieve)
-    ordered = OrderedReachability(model) if isinstance(rep, _PO) and ops <= STATE_HEURISTIC_LIMIT else None
+    dead: Callable[[int, Any], bool] | None = None
+    if isinstance(rep, _PO) and small:
+        ordered = OrderedReachability(model)
+        dead = lambda st, n: ordered.dead(st, n.tasks, n.preds)  # noqa: E731
     start = _start(rep, model)
     if isinstance(start, SearchResult):
         return start
@@ -438,7 +446,7 @@ def _gbfs(
             visited.add(k)
             ts = rep.tasks(n2)
             value = hs(s2, ts) if hs is not None else sum(h[t] for t in ts)
-            if value == INF or (ordered is not None and ordered.dead(s2, n2.tasks, n2.preds)):  # type: ignore[attr-defined]
+            if value == INF or (dead is not None and dead(s2, n2)):
                 continue
             j = len(states)
             states.append(s2)
@@ -474,12 +482,14 @@ def _orbit(model: GroundModel, limits: Limits, h: list[float], sym: Symmetry) ->
 
 
 def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> SearchResult:
-    """Search ``model`` within ``limits``; ``strategy`` is ``"auto"``, ``"dfs"``, ``"gbfs"``
-    or ``"tabled"`` or ``"orbit"`` (a totally ordered model).
+    """Search ``model`` within ``limits``; ``strategy`` is ``"auto"``, ``"dfs"``, ``"gbfs"``,
+    ``"gbfs-rc"`` or ``"tabled"`` or ``"orbit"`` (a totally ordered model).
 
     ``auto`` interleaves, at equal CPU time, iterative-deepening DFS (fast per node, proves
     unsolvability of finite spaces quickly), greedy best-first search (guided by the
-    state-aware heuristic, copes with deep recursion) and, on totally ordered models, tabled
+    state-aware heuristic, copes with deep recursion), greedy best-first search on the
+    relaxed composition (the FF estimate over the hierarchy and the
+    state, :mod:`.relaxed`) and, on totally ordered models, tabled
     progression (decides left recursion and large wrapper spaces) and -- when objects are
     interchangeable -- orbit search, which proves goals out of reach of every renaming.
     """
@@ -515,6 +525,11 @@ def search(model: GroundModel, limits: Limits, strategy: str = "auto") -> Search
                 "dfs": _deepening(rep(), model, limits, bound),
                 "gbfs": _gbfs(rep(), model, limits, h),
             }
+            if len(model.methods) + len(model.actions) <= RC_LIMIT:
+                # the estimate that sees the hierarchy and the state together (PANDA's rc2
+                # FF): it guides where the TDG counts wander among interleavings or deep
+                # decompositions
+                runs["gbfs-rc"] = _gbfs(rep(), model, limits, h, "rc")
             if to:
                 runs["tabled"] = tabled_search(model, limits, h)
                 sym = _symmetry(model)
