@@ -33,11 +33,14 @@ INF = float("inf")
 
 
 def _bits(x: int) -> list[int]:
+    """The positions of the set bits of ``x``, ascending (linear in its length: the
+    ``x & -x`` loop is quadratic on the bitsets of big models)."""
+    s = bin(x)[:1:-1]
     out: list[int] = []
-    while x:
-        low = x & -x
-        out.append(low.bit_length() - 1)
-        x ^= low
+    i = s.find("1")
+    while i >= 0:
+        out.append(i)
+        i = s.find("1", i + 1)
     return out
 
 
@@ -62,8 +65,13 @@ class RelaxedComposition:
     4.0
     """
 
-    #: explorations kept (one per state)
+    #: explorations kept (one per state and set of operators)
     CACHE = 4096
+    #: on models with more operators (actions plus methods) the exploration uses all of them,
+    #: once per state, instead of only those of the network's refinements, once per state and
+    #: network: weaker, but on a big model a node costs a backward chaining instead of an
+    #: exploration (decompositions keep the state)
+    RESTRICT = 20_000
 
     def __init__(self, model: GroundModel, method_cost: float = 1.0) -> None:
         nf = len(model.facts)
@@ -98,8 +106,9 @@ class RelaxedComposition:
         self.goal = _bits(model.goal_pos)
         self.least = min_actions(model)
         # per task, the operators (actions, then methods) of its refinements, as a bitset
+        self.restrict = len(pres) <= self.RESTRICT
         reach = [1 << i for i in range(na)] + [0] * len(model.tasks)
-        changed = True
+        changed = self.restrict
         while changed:
             changed = False
             for mi, m in enumerate(model.methods):
@@ -110,6 +119,7 @@ class RelaxedComposition:
                     reach[m.task] = r
                     changed = True
         self.reach = reach
+        self._everything = bytearray(b"\x01") * len(pres)
         self._allowed: dict[int, bytearray] = {}
         self._cache: dict[tuple[int, int], tuple[list[float], list[int]]] = {}
 
@@ -180,10 +190,12 @@ class RelaxedComposition:
 
     def __call__(self, state: int, tasks: Sequence[int]) -> float:
         distinct = set(tasks)
-        reach = self.reach
-        r = 0
-        for t in distinct:
-            r |= reach[t]
+        r = -1
+        if self.restrict:
+            reach = self.reach
+            r = 0
+            for t in distinct:
+                r |= reach[t]
         cost, sup = self.explore(state, r)
         nf = self.nf
         # the relaxation asks for reached(t) once however often t occurs; each further
