@@ -91,10 +91,11 @@ def plan(
     (when given as paths or text: the parser stops inside its loops, TIMEOUT or MEMOUT "while
     parsing"), grounding and search included.
 
-    ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first (on two
-    heuristics: the state-aware one and the relaxed composition's) and, on totally ordered models, tabled
-    and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"``, ``"gbfs-rc"`` (greedy
-    best-first on the relaxed composition's FF estimate, PANDA's rc2) or ``"tabled"`` or ``"orbit"`` (totally ordered models only; orbit search alone proves
+    ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first on two heuristics
+    — the state-aware one and the relaxed composition's — and, on totally ordered models,
+    tabled and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"``, ``"gbfs-rc"``
+    (greedy best-first on the relaxed composition's FF estimate, PANDA's rc2) or
+    ``"tabled"`` or ``"orbit"`` (totally ordered models only; orbit search alone proves
     unsolvability or gives up with TIMEOUT saying why).  ``memory_mb`` is a budget in MiB:
     what the run may add to the resident memory in use when it starts (memory the caller holds
     is not charged), checked in every phase (MEMOUT; see :mod:`hddl.planner.limits`).
