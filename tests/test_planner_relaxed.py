@@ -80,7 +80,8 @@ def test_rc_uses_only_the_refinements_of_the_network() -> None:
 def test_rc_charges_every_further_occurrence_of_a_task() -> None:
     """The relaxation asks for reached(t) once however often t occurs; the estimate adds the
     least number of actions of each further occurrence, so a growing network of copies does
-    not look free (a PCP-like recursion used to grow the network forever under this search)."""
+    not look free (without it a recursion that copies tasks, as PCP's does, grew the network
+    without bound under best-first search)."""
     model = small()
     h = RelaxedComposition(model)
     u = task_id(model, "u")

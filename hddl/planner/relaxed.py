@@ -12,11 +12,16 @@ back from the goals) counts the actions *and* the decompositions the network sti
 the state deciding which methods can work: a method whose actions need facts nobody can produce
 in the relaxation is never a supporter.
 
-Everything the relaxed exploration computes depends on the state only (the network enters as
-the goal), and decompositions do not change the state, so the exploration is cached per state
-and a node costs one backward chaining.  Infinity is sound: a real refinement of the network is
-a relaxed plan (actions in any order, methods bottom-up), so a node with an unreachable goal
-fact has none.  The value is an estimate, not a bound (it may overestimate), as in PANDA.
+The exploration uses only the operators of the network's own refinements (a real refinement
+uses no others), which also makes it see dead ends; it is cached per (state, operators), and the
+network enters otherwise only as the goal, so a node whose exploration is cached costs one
+backward chaining.  On big models (over :attr:`RelaxedComposition.RESTRICT` operators) it uses
+all operators, once per state: decompositions keep the state, so most nodes then cost a backward
+chaining.  Infinity is sound: a real refinement of the network is a relaxed plan (actions in any
+order, methods bottom-up), so a node with an unreachable goal fact has none.  A task occurring
+several times is asked for once; each further occurrence adds its least number of actions
+(:func:`.heuristic.min_actions`).  The value is an estimate, not a bound (it may overestimate),
+as in PANDA.
 """
 
 from __future__ import annotations
