@@ -179,3 +179,35 @@ def test_ipc_problems_rc_solves_within_budget(
     r = plan(d, p, timeout=None, max_nodes=nodes, search="gbfs-rc")
     assert r.status is PlanStatus.SOLVED, r.message
     assert r.plan is not None and hddl.verify(d, p, r.plan).ok
+
+
+LOCK = """(define (domain lock) (:requirements :hierarchy :negative-preconditions)
+  (:predicates (locked) (inside))
+  (:task enter) (:task open)
+  (:method m-enter :task (enter) :ordered-subtasks (and (go)))
+  (:method m-open :task (open) :ordered-subtasks (and (unlock)))
+  (:action go :precondition (not (locked)) :effect (inside))
+  (:action unlock :effect (not (locked))))"""
+
+
+def test_ordered_progression_sees_a_fact_that_nothing_before_can_delete() -> None:
+    """go needs (locked) false; it is true, and only unlock deletes it.  With unlock ordered
+    after go the network is dead (nothing able to run first deletes the fact); unordered, or
+    with unlock first, it is alive.  The unordered relaxations ignore negative preconditions
+    and cannot tell."""
+    d = hddl.parse_domain(LOCK)
+    p = hddl.parse_problem(
+        "(define (problem x) (:domain lock) (:htn :subtasks (and (open) (enter))) (:init (locked)))"
+    )
+    model = ground(d, p)
+    go, unlock = task_id(model, "go"), task_id(model, "unlock")
+    tasks = {0: go, 1: unlock}
+    dead = OrderedReachability(model)
+    assert RelaxedComposition(model)(model.init, [go, unlock]) < float("inf")
+    assert dead.dead(model.init, tasks, {0: frozenset(), 1: frozenset({0})})
+    assert not dead.dead(model.init, tasks, {0: frozenset(), 1: frozenset()})
+    assert not dead.dead(model.init, tasks, {0: frozenset({1}), 1: frozenset()})
+    # a compound task able to run first counts with every fact its refinements may delete
+    opener = task_id(model, "open")
+    assert not dead.dead(model.init, {0: go, 1: opener}, {0: frozenset(), 1: frozenset()})
+    assert dead.dead(model.init, {0: go, 1: opener}, {0: frozenset(), 1: frozenset({0})})

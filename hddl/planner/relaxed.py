@@ -259,18 +259,29 @@ class OrderedReachability:
             for c in a.cond:
                 add |= c[3]
             self.add.append(add)
+        self.neg = [a.pre_neg for a in model.actions]
+        # per task: the actions of its refinements (a bitset over actions) and every fact one
+        # of them may delete
         acts = [1 << i for i in range(na)] + [0] * len(model.tasks)
+        dels = [a.delete for a in model.actions] + [0] * len(model.tasks)
+        for i, a in enumerate(model.actions):
+            for c in a.cond:
+                dels[i] |= c[4]
         changed = True
         while changed:
             changed = False
             for m in model.methods:
                 r = acts[m.task]
+                d = dels[m.task]
                 for st in m.subtasks:
                     r |= acts[st]
-                if r != acts[m.task]:
+                    d |= dels[st]
+                if r != acts[m.task] or d != dels[m.task]:
                     acts[m.task] = r
+                    dels[m.task] = d
                     changed = True
         self.acts = acts
+        self.dels = dels
         self._closure: dict[tuple[int, int], int] = {}
 
     def _close(self, facts: int, pool: int) -> int:
@@ -311,16 +322,22 @@ class OrderedReachability:
         ready = [o for o, n in left.items() if not n]
         facts = state
         pool = 0
+        # facts that something able to run may delete: a fact true in the state and outside
+        # this stays true, so an action that needs it false never runs
+        deletable = 0
         removed = 0
         blocked: list[int] = []
+        neg, dels = self.neg, self.dels
         while True:
             progress = False
             for o in ready:
                 t = tasks[o]
                 if t >= na:
                     pool |= acts[t]
-                elif facts & pre[t] == pre[t]:
+                    deletable |= dels[t]
+                elif facts & pre[t] == pre[t] and not neg[t] & state & ~deletable:
                     facts |= add[t]
+                    deletable |= dels[t]
                 else:
                     blocked.append(o)
                     continue
