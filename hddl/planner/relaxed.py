@@ -240,9 +240,12 @@ class OrderedReachability:
     predecessors are all gone is removed when its (positive) preconditions hold in the relaxed
     state, adding its effects; a compound one whose predecessors are gone is removed at once and
     every action of its refinements joins the pool whose delete-relaxed closure extends the
-    relaxed state.  If occurrences remain when nothing changes, no order of execution can run
-    them: a real execution only ever runs an action of an occurrence whose predecessors have all
-    finished, from a state the relaxed one includes, so it would remove them too.  Unlike the
+    relaxed state.  A primitive one also stays blocked while it needs false a fact that holds in
+    the node's state and that neither a removed action nor one of the pool may delete.  If
+    occurrences remain when nothing changes, no order of execution can run them: a real
+    execution only ever runs an action of an occurrence whose predecessors have all finished,
+    from a state the relaxed one includes and after deletes only of actions that could run
+    before it, so it would remove them too.  Unlike the
     unordered relaxations (:class:`RelaxedComposition`, :class:`.heuristic.StateAware`) this
     sees a method precondition that only tasks ordered after it could make true.
     """
