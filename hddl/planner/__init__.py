@@ -36,7 +36,7 @@ from .search import search as _search
 
 __all__ = ["Insertion", "PlanResult", "PlanStats", "PlanStatus", "build_plan", "plan"]
 
-SEARCHES = ("auto", "dfs", "gbfs", "tabled", "orbit")
+SEARCHES = ("auto", "dfs", "gbfs", "gbfs-rc", "tabled", "orbit")
 
 
 def _load(obj: Domain | Problem | str | Path, kind: str, limits: Limits) -> Domain | Problem:
@@ -91,8 +91,10 @@ def plan(
     (when given as paths or text: the parser stops inside its loops, TIMEOUT or MEMOUT "while
     parsing"), grounding and search included.
 
-    ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first and, on totally
-    ordered models, tabled and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"`` or
+    ``search``: ``"auto"`` (a portfolio: depth-first, greedy best-first on two heuristics
+    — the state-aware one and the relaxed composition's — and, on totally ordered models,
+    tabled and orbit search, at equal CPU time), ``"dfs"``, ``"gbfs"``, ``"gbfs-rc"``
+    (greedy best-first on the relaxed composition's FF estimate, PANDA's rc2) or
     ``"tabled"`` or ``"orbit"`` (totally ordered models only; orbit search alone proves
     unsolvability or gives up with TIMEOUT saying why).  ``memory_mb`` is a budget in MiB:
     what the run may add to the resident memory in use when it starts (memory the caller holds
