@@ -404,6 +404,22 @@ def _cell_time(t: float | None) -> str:
     return "-" if t is None else f"{t:.3f}"
 
 
+def by_domain(rows: list[dict[str, Any]], line: Any) -> list[str]:
+    """The table lines of ``rows``: ``line(track, domain, rows_of_it)`` for every domain of
+    every track in natural order, then each track's total and the total of both (``bold=True``)."""
+    lines: list[str] = []
+    for track in TRACKS:
+        of_track = [r for r in rows if r["track"] == track]
+        if not of_track:
+            continue
+        for name in sorted({r["domain"] for r in of_track}, key=natural_key):
+            lines.append(line(track, name, [r for r in of_track if r["domain"] == name]))
+        lines.append(line(track, "all", of_track, bold=True))
+    if rows:
+        lines.append(line("both", "all", rows, bold=True))
+    return lines
+
+
 def table(rows: list[dict[str, Any]]) -> str:
     """The Markdown table: one line per track and domain, a total per track, a grand total."""
     unit = "CPU s" if any(r.get("clock") == "cpu" for r in rows) else "s"
@@ -425,15 +441,7 @@ def table(rows: list[dict[str, Any]]) -> str:
             text = [f"**{c}**" if c else c for c in text]
         return "| " + " | ".join(text) + " |"
 
-    for track in TRACKS:
-        of_track = [r for r in rows if r["track"] == track]
-        if not of_track:
-            continue
-        for name in sorted({r["domain"] for r in of_track}, key=natural_key):
-            lines.append(line(track, name, [r for r in of_track if r["domain"] == name]))
-        lines.append(line(track, "all", of_track, bold=True))
-    if rows:
-        lines.append(line("both", "all", rows, bold=True))
+    lines += by_domain(rows, line)
     return "\n".join(lines)
 
 
@@ -624,15 +632,7 @@ def compare_table(ours: list[dict[str, Any]], theirs: list[dict[str, Any]]) -> s
             cells = [f"**{c}**" for c in cells]
         return "| " + " | ".join(cells) + " |"
 
-    for track in TRACKS:
-        of_track = [r for r in recs if r["track"] == track]
-        if not of_track:
-            continue
-        for name in sorted({r["domain"] for r in of_track}, key=natural_key):
-            lines.append(line(track, name, [r for r in of_track if r["domain"] == name]))
-        lines.append(line(track, "all", of_track, bold=True))
-    if recs:
-        lines.append(line("both", "all", recs, bold=True))
+    lines += by_domain(recs, line)
     return "\n".join(lines)
 
 

@@ -140,6 +140,11 @@ def test_panda_only_needs_the_whole_chain(
     # a variable naming a missing file is never silently replaced by PATH: the tool is missing
     monkeypatch.setenv("HDDL_PANDA_GROUNDER", str(tmp_path / "no-grounder"))
     monkeypatch.setenv("HDDL_PANDA_ENGINE", str(tmp_path / "no-engine"))
+    # the parser is present (CI ships it; a user's clone may not have it on PATH)
+    parser = tmp_path / "pandaPIparser"
+    parser.write_text("#!/bin/sh\nexit 0\n")
+    parser.chmod(0o755)
+    monkeypatch.setenv("HDDL_PANDA_PARSER", str(parser))
     out = tmp_path / "panda.json"
     assert bench.main(["--panda-only", "--per-domain", "1", "--only", "total-order/Transport/",
                        "--out", str(out)]) == 2
