@@ -28,6 +28,9 @@ from __future__ import annotations
 
 import heapq
 from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
 
 from .grounding import GroundModel
 from .heuristic import min_actions
@@ -47,6 +50,21 @@ def _bits(x: int) -> list[int]:
         out.append(i)
         i = s.find("1", i + 1)
     return out
+
+
+@dataclass(slots=True)
+class _Exploration:
+    """A (possibly unfinished) exploration: the operators it may use, per fact its additive
+    cost and best supporter so far, per operator its unmet preconditions and their summed
+    cost, the queue of facts to settle and the settled ones."""
+
+    allowed: bytearray
+    cost: list[float]
+    sup: list[int]
+    unmet: list[int]
+    acc: list[float]
+    heap: list[tuple[float, int]]
+    done: bytearray
 
 
 class RelaxedComposition:
@@ -77,6 +95,8 @@ class RelaxedComposition:
     #: network: weaker, but on a big model a node costs a backward chaining instead of an
     #: exploration (decompositions keep the state)
     RESTRICT = 20_000
+    #: list slots (costs, supporters, counters) the kept explorations may hold together
+    ROOM = 20_000_000
 
     def __init__(self, model: GroundModel, method_cost: float = 1.0) -> None:
         nf = len(model.facts)
@@ -126,38 +146,37 @@ class RelaxedComposition:
         self.reach = reach
         self._everything = bytearray(b"\x01") * len(pres)
         self._allowed: dict[int, bytearray] = {}
-        self._cache: dict[tuple[int, int], tuple[list[float], list[int]]] = {}
+        self._cache: dict[tuple[int, int], _Exploration] = {}
+        # explorations kept: CACHE, fewer on big models (each holds a few lists as long as
+        # the facts plus the operators)
+        self._room = max(16, min(self.CACHE, self.ROOM // (nfacts + len(pres))))
 
     def _allow(self, r: int) -> bytearray:
+        """The operators of the bitset ``r`` as a 0/1 byte per operator (numpy unpacks the
+        bitset at C speed: a Python loop over its bits cost more than the exploration on
+        models with 100,000 operators)."""
         got = self._allowed.get(r)
         if got is None:
-            got = bytearray(len(self.pres))
-            for o in _bits(r):
-                got[o] = 1
+            n = len(self.pres)
+            raw = np.frombuffer(r.to_bytes((n + 7) // 8, "little"), dtype=np.uint8)
+            got = bytearray(np.unpackbits(raw, count=n, bitorder="little").tobytes())
             if len(self._allowed) >= self.CACHE:
                 self._allowed.clear()
             self._allowed[r] = got
         return got
 
-    def explore(self, state: int, r: int = -1) -> tuple[list[float], list[int]]:
-        """Per fact (state facts, then ``reached`` facts by task id): its additive cost from
-        ``state`` using the operators in the bitset ``r`` (-1: all), and its best supporter
-        (-1: true in ``state`` or unreachable)."""
-        key = (state, r)
-        got = self._cache.get(key)
-        if got is not None:
-            return got
-        allowed = self._allow(r) if r >= 0 else bytearray(b"\x01") * len(self.pres)
+    def _start(self, state: int, r: int) -> _Exploration:
+        """A new exploration from ``state`` over the operators of ``r`` (-1: all), before its
+        first fact is settled."""
+        allowed = self._allow(r) if r >= 0 else self._everything
         nfacts = self.nf + self.ntasks
         cost = [INF] * nfacts
         sup = [-1] * nfacts
-        unmet = list(self.npre)
-        acc = [0.0] * len(unmet)
         heap: list[tuple[float, int]] = []
         for f in _bits(state):
             cost[f] = 0.0
             heap.append((0.0, f))
-        adds, costs, consumers = self.adds, self.costs, self.consumers
+        adds, costs = self.adds, self.costs
         for o in self.free:
             if not allowed[o]:
                 continue
@@ -168,8 +187,41 @@ class RelaxedComposition:
                     sup[g] = o
                     heap.append((v, g))
         heapq.heapify(heap)
+        return _Exploration(
+            allowed, cost, sup, list(self.npre), [0.0] * len(self.npre), heap, bytearray(nfacts)
+        )
+
+    def explore(
+        self, state: int, r: int = -1, targets: Sequence[int] | None = None
+    ) -> tuple[list[float], list[int]]:
+        """Per fact (state facts, then ``reached`` facts by task id): its additive cost from
+        ``state`` using the operators in the bitset ``r`` (-1: all), and its best supporter
+        (-1: true in ``state`` or unreachable).
+
+        With ``targets`` (fact ids) the exploration stops as soon as all of them are settled
+        (or unreachable): their costs and supporters, and those of every fact a backward
+        chaining from them meets, are then final (an operator fires only once its
+        preconditions are settled, and costs are not negative), the others may not be.  It is
+        kept and resumed by a later call with the same state and operators, so the values
+        are those of the full exploration."""
+        key = (state, r)
+        ex = self._cache.get(key)
+        if ex is None:
+            ex = self._start(state, r)
+            if len(self._cache) >= self._room:
+                self._cache.clear()
+            self._cache[key] = ex
+        cost, sup, heap, done = ex.cost, ex.sup, ex.heap, ex.done
+        if not heap:
+            return cost, sup
+        want: set[int] | None = None
+        if targets is not None:
+            want = {f for f in targets if not done[f]}
+            if not want:
+                return cost, sup
+        allowed, unmet, acc = ex.allowed, ex.unmet, ex.acc
+        adds, costs, consumers = self.adds, self.costs, self.consumers
         pop, push = heapq.heappop, heapq.heappush
-        done = bytearray(nfacts)
         while heap:
             c, f = pop(heap)
             if done[f]:
@@ -187,11 +239,11 @@ class RelaxedComposition:
                             cost[g] = v
                             sup[g] = o
                             push(heap, (v, g))
-        got = (cost, sup)
-        if len(self._cache) >= self.CACHE:
-            self._cache.clear()
-        self._cache[key] = got
-        return got
+            if want is not None and f in want:
+                want.discard(f)
+                if not want:
+                    break
+        return cost, sup
 
     def __call__(self, state: int, tasks: Sequence[int]) -> float:
         distinct = set(tasks)
@@ -201,8 +253,10 @@ class RelaxedComposition:
             r = 0
             for t in distinct:
                 r |= reach[t]
-        cost, sup = self.explore(state, r)
         nf = self.nf
+        open_facts = [nf + t for t in distinct]
+        open_facts.extend(self.goal)
+        cost, sup = self.explore(state, r, open_facts)
         # the relaxation asks for reached(t) once however often t occurs; each further
         # occurrence needs a refinement of its own, at least min_actions(t) actions
         total = 0.0
@@ -212,8 +266,6 @@ class RelaxedComposition:
                 total += least[t]
             for t in distinct:
                 total -= least[t]
-        open_facts = [nf + t for t in distinct]
-        open_facts.extend(self.goal)
         used: set[int] = set()
         seen: set[int] = set()
         pres, costs = self.pres, self.costs
