@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .grounding import GroundModel
 from .heuristic import min_actions
@@ -59,6 +60,7 @@ class _Exploration:
     cost, the queue of facts to settle and the settled ones."""
 
     allowed: bytearray
+    mask: npt.NDArray[np.bool_] | None
     cost: list[float]
     sup: list[int]
     unmet: list[int]
@@ -97,6 +99,8 @@ class RelaxedComposition:
     RESTRICT = 20_000
     #: list slots (costs, supporters, counters) the kept explorations may hold together
     ROOM = 20_000_000
+    #: facts with more consumers have them filtered by numpy in restricted explorations
+    WIDE = 64
 
     def __init__(self, model: GroundModel, method_cost: float = 1.0) -> None:
         nf = len(model.facts)
@@ -145,22 +149,27 @@ class RelaxedComposition:
                     changed = True
         self.reach = reach
         self._everything = bytearray(b"\x01") * len(pres)
-        self._allowed: dict[int, bytearray] = {}
+        self._allowed: dict[int, tuple[bytearray, npt.NDArray[np.bool_]]] = {}
+        self._room_masks = max(16, min(self.CACHE, self.ROOM // (len(pres) + 1)))
+        self.wide = {
+            f: np.array(c, dtype=np.intp) for f, c in enumerate(consumers) if len(c) > self.WIDE
+        }
         self._cache: dict[tuple[int, int], _Exploration] = {}
         # explorations kept: CACHE, fewer on big models (each holds a few lists as long as
         # the facts plus the operators)
         self._room = max(16, min(self.CACHE, self.ROOM // (nfacts + len(pres))))
 
-    def _allow(self, r: int) -> bytearray:
-        """The operators of the bitset ``r`` as a 0/1 byte per operator (numpy unpacks the
-        bitset at C speed: a Python loop over its bits cost more than the exploration on
-        models with 100,000 operators)."""
+    def _allow(self, r: int) -> tuple[bytearray, npt.NDArray[np.bool_]]:
+        """The operators of the bitset ``r`` as a 0/1 byte per operator, and as a numpy mask
+        (numpy unpacks the bitset at C speed: a Python loop over its bits cost more than the
+        exploration on models with 100,000 operators)."""
         got = self._allowed.get(r)
         if got is None:
             n = len(self.pres)
             raw = np.frombuffer(r.to_bytes((n + 7) // 8, "little"), dtype=np.uint8)
-            got = bytearray(np.unpackbits(raw, count=n, bitorder="little").tobytes())
-            if len(self._allowed) >= self.CACHE:
+            bits = np.unpackbits(raw, count=n, bitorder="little")
+            got = (bytearray(bits.tobytes()), bits.view(np.bool_))
+            if len(self._allowed) >= self._room_masks:
                 self._allowed.clear()
             self._allowed[r] = got
         return got
@@ -168,7 +177,10 @@ class RelaxedComposition:
     def _start(self, state: int, r: int) -> _Exploration:
         """A new exploration from ``state`` over the operators of ``r`` (-1: all), before its
         first fact is settled."""
-        allowed = self._allow(r) if r >= 0 else self._everything
+        if r >= 0:
+            allowed, mask = self._allow(r)
+        else:
+            allowed, mask = self._everything, None
         nfacts = self.nf + self.ntasks
         cost = [INF] * nfacts
         sup = [-1] * nfacts
@@ -188,7 +200,14 @@ class RelaxedComposition:
                     heap.append((v, g))
         heapq.heapify(heap)
         return _Exploration(
-            allowed, cost, sup, list(self.npre), [0.0] * len(self.npre), heap, bytearray(nfacts)
+            allowed,
+            mask,
+            cost,
+            sup,
+            list(self.npre),
+            [0.0] * len(self.npre),
+            heap,
+            bytearray(nfacts),
         )
 
     def explore(
@@ -221,13 +240,18 @@ class RelaxedComposition:
                 return cost, sup
         allowed, unmet, acc = ex.allowed, ex.unmet, ex.acc
         adds, costs, consumers = self.adds, self.costs, self.consumers
+        # a fact with many consumers (a state fact most actions need) has them filtered by
+        # numpy: on big models most of them lie outside a network's refinements
+        mask = ex.mask
+        wide = self.wide if mask is not None else {}
         pop, push = heapq.heappop, heapq.heappush
         while heap:
             c, f = pop(heap)
             if done[f]:
                 continue
             done[f] = 1
-            for o in consumers[f]:
+            w = wide.get(f)
+            for o in consumers[f] if w is None else w[mask[w]].tolist():
                 if not allowed[o]:
                     continue
                 acc[o] += c
