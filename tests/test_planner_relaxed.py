@@ -211,3 +211,63 @@ def test_ordered_progression_sees_a_fact_that_nothing_before_can_delete() -> Non
     opener = task_id(model, "open")
     assert not dead.dead(model.init, {0: go, 1: opener}, {0: frozenset(), 1: frozenset()})
     assert dead.dead(model.init, {0: go, 1: opener}, {0: frozenset(), 1: frozenset({0})})
+
+
+class _WideEverywhere(RelaxedComposition):
+    """Every fact's consumers go through the numpy filter of restricted explorations."""
+
+    WIDE = 0
+
+
+def _cases(model: GroundModel) -> list[tuple[int, list[int]]]:
+    """States (the initial one and seeded random sets of facts) with networks (each compound
+    task alone, pairs, one with a repeated task)."""
+    import random
+
+    rng = random.Random(7)
+    na = len(model.actions)
+    compound = list(range(na, na + len(model.tasks)))
+    states = [model.init] + [
+        sum(1 << f for f in range(len(model.facts)) if rng.random() < 0.4) for _ in range(6)
+    ]
+    nets = [[t] for t in compound] + [rng.sample(compound, 2) for _ in range(8)]
+    nets.append([compound[0], compound[0], compound[-1]])
+    return [(s, n) for s in states for n in nets]
+
+
+def test_rc_early_stop_and_numpy_filter_keep_the_values_of_the_full_exploration() -> None:
+    """The exploration stops once the goal facts are settled (and resumes for later calls),
+    restricted consumers may be filtered by numpy: the estimates stay those of a full
+    exploration, and the early stop really settles fewer facts."""
+    d, p = fetch("fetch-seven")
+    model = ground(d, p)
+    fast, wide = RelaxedComposition(model), _WideEverywhere(model)
+    assert fast.restrict and wide.wide and len(wide.wide) == sum(1 for c in wide.consumers if c)
+    fewer = 0
+    for state, tasks in _cases(model):
+        full = RelaxedComposition(model)
+        r = 0
+        for t in set(tasks):
+            r |= full.reach[t]
+        full.explore(state, r)  # no targets: runs to the end
+        expected = full(state, tasks)
+        assert fast(state, tasks) == expected, (state, tasks)
+        assert wide(state, tasks) == expected, (state, tasks)
+        settled = sum(fast._cache[(state, r)].done)
+        everything = sum(full._cache[(state, r)].done)
+        assert settled <= everything
+        fewer += settled < everything
+    assert fewer > 0
+
+
+def test_rc_operator_mask_is_the_bitset() -> None:
+    d, p = fetch("fetch-seven")
+    model = ground(d, p)
+    h = RelaxedComposition(model)
+    for t in range(len(model.actions), len(model.actions) + len(model.tasks)):
+        r = h.reach[t]
+        allowed, mask = h._allow(r)
+        assert [o for o in range(len(h.pres)) if allowed[o]] == [
+            o for o in range(len(h.pres)) if r >> o & 1
+        ]
+        assert mask.tolist() == [bool(b) for b in allowed]

@@ -39,6 +39,7 @@ from .heuristic import min_actions
 __all__ = ["RelaxedComposition"]
 
 INF = float("inf")
+_NO_MASK = np.zeros(0, dtype=np.bool_)
 
 
 def _bits(x: int) -> list[int]:
@@ -243,7 +244,9 @@ class RelaxedComposition:
         # a fact with many consumers (a state fact most actions need) has them filtered by
         # numpy: on big models most of them lie outside a network's refinements
         mask = ex.mask
-        wide = self.wide if mask is not None else {}
+        wide = self.wide
+        if mask is None:  # unrestricted: nothing to filter
+            mask, wide = _NO_MASK, {}
         pop, push = heapq.heappop, heapq.heappush
         while heap:
             c, f = pop(heap)
