@@ -15,7 +15,8 @@ in the relaxation is never a supporter.
 The exploration uses only the operators of the network's own refinements (a real refinement
 uses no others), which also makes it see dead ends; it is cached per (state, operators), and the
 network enters otherwise only as the goal, so a node whose exploration is cached costs one
-backward chaining.  On big models (over :attr:`RelaxedComposition.RESTRICT` operators) it uses
+backward chaining.  It stops once the node's goal facts are settled and resumes where it
+stopped for a later node with the same key: the values are those of the full exploration.  On big models (over :attr:`RelaxedComposition.RESTRICT` operators) it uses
 all operators, once per state: decompositions keep the state, so most nodes then cost a backward
 chaining.  Infinity is sound: a real refinement of the network is a relaxed plan (actions in any
 order, methods bottom-up), so a node with an unreachable goal fact has none.  A task occurring
