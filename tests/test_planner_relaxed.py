@@ -214,9 +214,11 @@ def test_ordered_progression_sees_a_fact_that_nothing_before_can_delete() -> Non
 
 
 class _WideEverywhere(RelaxedComposition):
-    """Every fact's consumers go through the numpy filter of restricted explorations."""
+    """Every fact's consumers go through the numpy filter of restricted explorations, as on a
+    big model."""
 
     WIDE = 0
+    NUMPY_FROM = 0
 
 
 def _cases(model: GroundModel) -> list[tuple[int, list[int]]]:
@@ -263,11 +265,13 @@ def test_rc_early_stop_and_numpy_filter_keep_the_values_of_the_full_exploration(
 def test_rc_operator_mask_is_the_bitset() -> None:
     d, p = fetch("fetch-seven")
     model = ground(d, p)
-    h = RelaxedComposition(model)
+    small, big = RelaxedComposition(model), _WideEverywhere(model)
+    assert small._np is None and not small.wide  # a small model never needs numpy
     for t in range(len(model.actions), len(model.actions) + len(model.tasks)):
-        r = h.reach[t]
-        allowed, mask = h._allow(r)
-        assert [o for o in range(len(h.pres)) if allowed[o]] == [
-            o for o in range(len(h.pres)) if r >> o & 1
-        ]
-        assert mask.tolist() == [bool(b) for b in allowed]
+        r = small.reach[t]
+        expected = [o for o in range(len(small.pres)) if r >> o & 1]
+        allowed, mask = small._allow(r)
+        assert [o for o in range(len(small.pres)) if allowed[o]] == expected and mask is None
+        allowed, mask = big._allow(r)
+        assert [o for o in range(len(big.pres)) if allowed[o]] == expected
+        assert mask is not None and mask.tolist() == [bool(b) for b in allowed]

@@ -148,12 +148,17 @@ def test_a_command_freezes_the_heap_at_exit(tmp_path: Path) -> None:
     assert frozen > 1000
 
 
-def test_hddl_plan_imports_neither_networkx_nor_pydantic(tmp_path: Path) -> None:
+@pytest.mark.parametrize("search", [[], ["--search", "gbfs-rc"]], ids=["auto", "gbfs-rc"])
+def test_hddl_plan_imports_neither_networkx_nor_pydantic(tmp_path: Path, search: list[str]) -> None:
+    """... nor numpy: the relaxed composition imports it only for models with thousands of
+    operators."""
     (tmp_path / "d.hddl").write_text(DOMAIN, encoding="utf-8")
     (tmp_path / "p.hddl").write_text(PROBLEM, encoding="utf-8")
-    modules, out = fresh(cli("hddl.cli", ["plan", "d.hddl", "p.hddl"]), tmp_path)
+    modules, out = fresh(cli("hddl.cli", ["plan", "d.hddl", "p.hddl", *search]), tmp_path)
     assert out.startswith("0|") and "act a" in out, out
-    assert loaded(modules, "networkx", "pydantic", "hddl.validation", "hddl.view") == []
+    assert loaded(modules, "networkx", "pydantic", "numpy", "hddl.validation", "hddl.view") == []
+    if search:
+        assert "hddl.planner.relaxed" in modules
 
 
 def test_vision2htn_help_imports_no_pipeline(tmp_path: Path) -> None:

@@ -30,17 +30,18 @@ from __future__ import annotations
 import heapq
 from collections.abc import Sequence
 from dataclasses import dataclass
-
-import numpy as np
-import numpy.typing as npt
+from typing import TYPE_CHECKING, Any
 
 from .grounding import GroundModel
 from .heuristic import min_actions
 
 __all__ = ["RelaxedComposition"]
 
+if TYPE_CHECKING:  # numpy is imported only for big models: hddl plan starts without it
+    import numpy as np
+    import numpy.typing as npt
+
 INF = float("inf")
-_NO_MASK = np.zeros(0, dtype=np.bool_)
 
 
 def _bits(x: int) -> list[int]:
@@ -103,6 +104,9 @@ class RelaxedComposition:
     ROOM = 20_000_000
     #: facts with more consumers have them filtered by numpy in restricted explorations
     WIDE = 64
+    #: models with at least this many operators use numpy for operator masks and wide facts;
+    #: smaller ones (every problem of the IPC sample) never import it (0.05-0.1 s a process)
+    NUMPY_FROM = 5_000
 
     def __init__(self, model: GroundModel, method_cost: float = 1.0) -> None:
         nf = len(model.facts)
@@ -151,26 +155,38 @@ class RelaxedComposition:
                     changed = True
         self.reach = reach
         self._everything = bytearray(b"\x01") * len(pres)
-        self._allowed: dict[int, tuple[bytearray, npt.NDArray[np.bool_]]] = {}
+        self._allowed: dict[int, tuple[bytearray, npt.NDArray[np.bool_] | None]] = {}
         self._room_masks = max(16, min(self.CACHE, self.ROOM // (len(pres) + 1)))
-        self.wide = {
-            f: np.array(c, dtype=np.intp) for f, c in enumerate(consumers) if len(c) > self.WIDE
-        }
+        self._np: Any = None
+        self.wide: dict[int, npt.NDArray[np.intp]] = {}
+        if len(pres) >= self.NUMPY_FROM:
+            import numpy
+
+            self._np = numpy
+            self.wide = {f: numpy.array(c, dtype=numpy.intp)
+                         for f, c in enumerate(consumers) if len(c) > self.WIDE}
         self._cache: dict[tuple[int, int], _Exploration] = {}
         # explorations kept: CACHE, fewer on big models (each holds a few lists as long as
         # the facts plus the operators)
         self._room = max(16, min(self.CACHE, self.ROOM // (nfacts + len(pres))))
 
-    def _allow(self, r: int) -> tuple[bytearray, npt.NDArray[np.bool_]]:
+    def _allow(self, r: int) -> tuple[bytearray, npt.NDArray[np.bool_] | None]:
         """The operators of the bitset ``r`` as a 0/1 byte per operator, and as a numpy mask
         (numpy unpacks the bitset at C speed: a Python loop over its bits cost more than the
         exploration on models with 100,000 operators)."""
         got = self._allowed.get(r)
         if got is None:
             n = len(self.pres)
-            raw = np.frombuffer(r.to_bytes((n + 7) // 8, "little"), dtype=np.uint8)
-            bits = np.unpackbits(raw, count=n, bitorder="little")
-            got = (bytearray(bits.tobytes()), bits.view(np.bool_))
+            np_ = self._np
+            if np_ is None:  # a small model: no mask, no wide facts (see NUMPY_FROM)
+                plain = bytearray(n)
+                for o in _bits(r):
+                    plain[o] = 1
+                got = (plain, None)
+            else:
+                raw = np_.frombuffer(r.to_bytes((n + 7) // 8, "little"), dtype=np_.uint8)
+                bits = np_.unpackbits(raw, count=n, bitorder="little")
+                got = (bytearray(bits.tobytes()), bits.view(np_.bool_))
             if len(self._allowed) >= self._room_masks:
                 self._allowed.clear()
             self._allowed[r] = got
@@ -245,9 +261,7 @@ class RelaxedComposition:
         # a fact with many consumers (a state fact most actions need) has them filtered by
         # numpy: on big models most of them lie outside a network's refinements
         mask = ex.mask
-        wide = self.wide
-        if mask is None:  # unrestricted: nothing to filter
-            mask, wide = _NO_MASK, {}
+        wide = self.wide if mask is not None else {}  # no mask: unrestricted, or a small model
         pop, push = heapq.heappop, heapq.heappush
         while heap:
             c, f = pop(heap)
@@ -255,7 +269,7 @@ class RelaxedComposition:
                 continue
             done[f] = 1
             w = wide.get(f)
-            for o in consumers[f] if w is None else w[mask[w]].tolist():
+            for o in consumers[f] if w is None else w[mask[w]].tolist():  # type: ignore[index]  # wide only with a mask
                 if not allowed[o]:
                     continue
                 acc[o] += c
