@@ -91,12 +91,7 @@ class StateAware:
         # actions reachable in the decomposition graph from each task, as bitsets over actions
         self.reach = closed_over_methods(model, [1 << i for i in range(na)])
         self.pre = [a.pre_pos for a in model.actions]
-        self.add = []
-        for a in model.actions:
-            add = a.add
-            for c in a.cond:
-                add |= c[3]
-            self.add.append(add)
+        self.add = [a.may_add for a in model.actions]
         self.hidden = [a.hidden for a in model.actions]
         self.base = [0.0 if a.hidden else 1.0 for a in model.actions]
         self.methods = [(m.task, m.subtasks) for m in model.methods]

@@ -118,11 +118,8 @@ class RelaxedComposition:
         adds: list[list[int]] = []
         costs: list[float] = []
         for i, a in enumerate(model.actions):
-            add = a.add
-            for c in a.cond:
-                add |= c[3]
             pres.append(_bits(a.pre_pos))
-            adds.append([*_bits(add), nf + i])
+            adds.append([*_bits(a.may_add), nf + i])
             costs.append(0.0 if a.hidden else 1.0)
         for m in model.methods:
             pres.append(sorted({nf + s for s in m.subtasks}))
@@ -350,12 +347,7 @@ class OrderedReachability:
         na = len(model.actions)
         self.na = na
         self.pre = [a.pre_pos for a in model.actions]
-        self.add = []
-        for a in model.actions:
-            add = a.add
-            for c in a.cond:
-                add |= c[3]
-            self.add.append(add)
+        self.add = [a.may_add for a in model.actions]
         self.neg = [a.pre_neg for a in model.actions]
         # per task: the actions of its refinements (a bitset over actions) and every fact one
         # of them may delete

@@ -237,13 +237,7 @@ def _adds(model: GroundModel) -> list[int]:
     """Per task id, the facts some refinement of it may add (a bitset): for an action its
     add effects (conditional ones included), for a compound task those of every action
     reachable from it in the decomposition graph."""
-    out: list[int] = []
-    for a in model.actions:
-        add = a.add
-        for c in a.cond:
-            add |= c[3]
-        out.append(add)
-    return closed_over_methods(model, out)
+    return closed_over_methods(model, [a.may_add for a in model.actions])
 
 
 def _by_relevance(

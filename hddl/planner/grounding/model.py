@@ -78,6 +78,15 @@ class GroundAction:
     cond: tuple[tuple[int, int, tuple[GF, ...], int, int], ...] = ()
     hidden: bool = False
 
+    @property
+    def may_add(self) -> int:
+        """Every fact the action may add, those of its conditional effects included (what a
+        delete relaxation lets it add)."""
+        add = self.add
+        for c in self.cond:
+            add |= c[3]
+        return add
+
     def applicable(self, state: int) -> bool:
         if state & self.pre_pos != self.pre_pos or state & self.pre_neg:
             return False

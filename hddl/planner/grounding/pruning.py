@@ -25,12 +25,7 @@ def _prune(model: GroundModel, limits: Limits | None = None) -> GroundModel:
             users[s].append(mi)
     alive = [True] * (na + nt)  # unified task-id space: actions, then compound tasks
     pres = [a.pre_pos for a in model.actions]
-    adds = []
-    for a in model.actions:
-        add = a.add
-        for c in a.cond:
-            add |= c[3]
-        adds.append(add)
+    adds = [a.may_add for a in model.actions]
 
     def bottom_up() -> bool:
         """Least fixpoint: an action is refinable when alive, a method when all its subtasks
