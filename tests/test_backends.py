@@ -244,6 +244,18 @@ def test_runner_measures_and_limits_cpu_time() -> None:
     assert r.status is RunStatus.OK and r.cpu_exceeded and r.cpu_seconds is not None and r.cpu_seconds > 0.5
 
 
+def test_runner_survives_a_child_reaped_elsewhere(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A SIGCHLD handler of the embedding program may reap the child first: the run still
+    returns its output, with no CPU time, and no traceback."""
+    def reaped_elsewhere(pid: int, options: int) -> tuple[int, int, object]:
+        os.waitpid(pid, 0)  # what the other handler did
+        raise ChildProcessError(10, "No child processes")
+
+    monkeypatch.setattr(os, "wait4", reaped_elsewhere)  # the module's os is this one
+    r = run([sys.executable, "-c", "print('out')"], timeout=60)
+    assert r.status is RunStatus.OK and r.stdout.strip() == "out" and r.cpu_seconds is None
+
+
 def test_find_tool_prefers_the_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     exe = stand_in(tmp_path, "mytool", "print(1)\n")
     monkeypatch.setenv("HDDL_TEST_TOOL", str(exe))

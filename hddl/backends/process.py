@@ -132,11 +132,15 @@ def run(
     if not hasattr(os, "wait4"):
         return _communicate(proc, timeout, start)
     status = RunStatus.OK
-    reaped: list[tuple[int, float]] = []
+    reaped: list[tuple[int, float | None]] = []
     outputs: dict[str, bytes] = {}
 
     def reap() -> None:
-        _, code, usage = os.wait4(proc.pid, 0)
+        try:
+            _, code, usage = os.wait4(proc.pid, 0)
+        except ChildProcessError:  # reaped elsewhere (a SIGCHLD handler): no status, no CPU time
+            reaped.append((proc.returncode if proc.returncode is not None else -1, None))
+            return
         reaped.append((os.waitstatus_to_exitcode(code), usage.ru_utime + usage.ru_stime))
 
     def drain(name: str, stream: IO[bytes]) -> None:
