@@ -79,6 +79,8 @@ from typing import Any
 
 from _machine import machine
 
+from hddl.planner.limits import CLOCKS as limits_clocks
+
 TRACKS = ("total-order", "partial-order")
 #: seconds a unit may run past the planner's own timeout (parsing, verification, PANDA)
 SLACK = 90.0
@@ -86,7 +88,7 @@ SLACK = 90.0
 #: SLACK): a worker that gets a sixth of a core (a load of 12 on 2 cores) still uses its
 #: CPU time up before it is killed
 LOAD_FACTOR = 6.0
-CLOCKS = ("wall", "cpu")
+CLOCKS = tuple(limits_clocks)  # the planner's clocks: "wall", "cpu"
 NOT_INSTALLED = "not installed"
 
 

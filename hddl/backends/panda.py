@@ -35,6 +35,7 @@ from pathlib import Path
 
 from .. import codes
 from ..diagnostics import Diagnostic, Report
+from ..planner.limits import clock_named
 from ..planner.result import PlanResult, PlanStats, PlanStatus
 from ..source import Source, Span
 from .locate import line_span
@@ -428,7 +429,6 @@ _UNREACHABLE = re.compile(r"^Goal is unreachable.*$", re.MULTILINE)
 #: CPU_WALL_SLACK seconds): on a loaded machine a CPU second takes several wall seconds
 CPU_WALL_FACTOR = 6.0
 CPU_WALL_SLACK = 30.0
-CLOCKS = ("wall", "cpu")
 
 
 def plan(
@@ -453,8 +453,7 @@ def plan(
     starts.  Inputs may be ASTs (written with :func:`hddl.dumps`), HDDL text or paths.  A tool
     killed by a signal (but for its CPU limit) is an ERROR naming the signal, never a verdict.
     """
-    if clock not in CLOCKS:
-        raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, not {clock!r}")
+    clock_named(clock)  # ValueError for a clock that does not exist, as hddl.plan reports it
     tools = {"pandaPIparser": find_parser(), "pandaPIgrounder": find_grounder(), "pandaPIengine": find_engine()}
     missing = [n for n, p in tools.items() if p is None]
     if missing:

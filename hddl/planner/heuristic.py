@@ -18,16 +18,18 @@ __all__ = ["closed_over_methods", "min_actions"]
 INF = float("inf")
 
 
-def closed_over_methods(model: GroundModel, per_action: list[int]) -> list[int]:
+def closed_over_methods(
+    model: GroundModel, per_action: list[int], per_method: list[int] | None = None
+) -> list[int]:
     """Per task id, a bitset: ``per_action[i]`` for action ``i``, and for a compound task the
     union over every action reachable from it in the decomposition graph (a fixpoint over the
-    methods)."""
+    methods) — and over ``per_method[j]`` of every method ``j`` reachable from it, if given."""
     out = list(per_action) + [0] * len(model.tasks)
     changed = True
     while changed:
         changed = False
-        for m in model.methods:
-            r = out[m.task]
+        for j, m in enumerate(model.methods):
+            r = out[m.task] if per_method is None else out[m.task] | per_method[j]
             for st in m.subtasks:
                 r |= out[st]
             if r != out[m.task]:

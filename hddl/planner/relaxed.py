@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from .grounding import GroundModel
-from .heuristic import min_actions
+from .heuristic import closed_over_methods, min_actions
 
 __all__ = ["RelaxedComposition"]
 
@@ -139,18 +139,11 @@ class RelaxedComposition:
         self.least = min_actions(model)
         # per task, the operators (actions, then methods) of its refinements, as a bitset
         self.restrict = len(pres) <= self.RESTRICT
-        reach = [1 << i for i in range(na)] + [0] * len(model.tasks)
-        changed = self.restrict
-        while changed:
-            changed = False
-            for mi, m in enumerate(model.methods):
-                r = reach[m.task] | 1 << (na + mi)
-                for st in m.subtasks:
-                    r |= reach[st]
-                if r != reach[m.task]:
-                    reach[m.task] = r
-                    changed = True
-        self.reach = reach
+        actions = [1 << i for i in range(na)]
+        self.reach = (
+            closed_over_methods(model, actions, [1 << (na + mi) for mi in range(len(model.methods))])
+            if self.restrict else actions + [0] * len(model.tasks)
+        )
         self._everything = bytearray(b"\x01") * len(pres)
         self._allowed: dict[int, tuple[bytearray, npt.NDArray[np.bool_] | None]] = {}
         self._room_masks = max(16, min(self.CACHE, self.ROOM // (len(pres) + 1)))
@@ -351,26 +344,8 @@ class OrderedReachability:
         self.neg = [a.pre_neg for a in model.actions]
         # per task: the actions of its refinements (a bitset over actions) and every fact one
         # of them may delete
-        acts = [1 << i for i in range(na)] + [0] * len(model.tasks)
-        dels = [a.delete for a in model.actions] + [0] * len(model.tasks)
-        for i, a in enumerate(model.actions):
-            for c in a.cond:
-                dels[i] |= c[4]
-        changed = True
-        while changed:
-            changed = False
-            for m in model.methods:
-                r = acts[m.task]
-                d = dels[m.task]
-                for st in m.subtasks:
-                    r |= acts[st]
-                    d |= dels[st]
-                if r != acts[m.task] or d != dels[m.task]:
-                    acts[m.task] = r
-                    dels[m.task] = d
-                    changed = True
-        self.acts = acts
-        self.dels = dels
+        self.acts = closed_over_methods(model, [1 << i for i in range(na)])
+        self.dels = closed_over_methods(model, [a.may_delete for a in model.actions])
         self._closure: dict[tuple[int, int], int] = {}
 
     def _close(self, facts: int, pool: int) -> int:

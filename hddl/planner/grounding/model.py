@@ -87,6 +87,14 @@ class GroundAction:
             add |= c[3]
         return add
 
+    @property
+    def may_delete(self) -> int:
+        """Every fact the action may delete, those of its conditional effects included."""
+        delete = self.delete
+        for c in self.cond:
+            delete |= c[4]
+        return delete
+
     def applicable(self, state: int) -> bool:
         if state & self.pre_pos != self.pre_pos or state & self.pre_neg:
             return False
